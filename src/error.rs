@@ -1,0 +1,197 @@
+//! Errors at the crate's boundaries, sorted by whose fault they are.
+//!
+//! Every variant carries enough context (file, mesh, primitive, accessor, expected against found)
+//! for the user to find the problem without a debugger. [`ErrorKind`] gives each family its own
+//! process exit code (see `README.md`, "Exit codes").
+
+use std::path::PathBuf;
+
+/// Whose fault an error is; decides the exit code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ErrorKind {
+    /// The caller asked for something impossible: a missing file, an unwritable output.
+    Caller,
+    /// The input file is malformed or breaks the input convention.
+    InvalidInput,
+    /// The input is valid glTF but uses something lumatlas does not support.
+    Unsupported,
+    /// A bug in lumatlas.
+    Internal,
+}
+
+impl ErrorKind {
+    /// Process exit code for this kind (2 is clap's code for a bad command line).
+    pub fn exit_code(self) -> i32 {
+        match self {
+            ErrorKind::Caller => 3,
+            ErrorKind::InvalidInput => 4,
+            ErrorKind::Unsupported => 5,
+            ErrorKind::Internal => 70,
+        }
+    }
+}
+
+/// Names a mesh the way users see it in their modelling tool: index and, if present, name.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct MeshName {
+    pub index: usize,
+    pub name: Option<String>,
+}
+
+impl std::fmt::Display for MeshName {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.name {
+            Some(name) => write!(f, "mesh {} \"{}\"", self.index, name),
+            None => write!(f, "mesh {}", self.index),
+        }
+    }
+}
+
+/// What is wrong with one primitive.
+#[derive(Debug, thiserror::Error)]
+pub enum PrimitiveProblem {
+    #[error("attribute {attribute} must be FLOAT VEC3 or FLOAT SCALAR, found {found}")]
+    IlluminanceType { attribute: String, found: String },
+    #[error(
+        "has no {attribute} attribute (use --missing-illuminance zero|skip to accept such primitives)"
+    )]
+    IlluminanceMissing { attribute: String },
+    #[error("has no POSITION attribute")]
+    NoPositions,
+    #[error("index {index} is out of range: the primitive has {vertices} vertices")]
+    IndexOutOfRange { index: u32, vertices: usize },
+    #[error("accessor {accessor} ({semantic}) lies outside its buffer data or has no data")]
+    AccessorOutOfBounds { accessor: usize, semantic: String },
+    #[error("accessor {accessor} ({semantic}) has {found} elements, POSITION has {expected}")]
+    AttributeCount {
+        accessor: usize,
+        semantic: String,
+        expected: usize,
+        found: usize,
+    },
+    #[error("{semantic} accessor {accessor} has an unsupported layout: {found}")]
+    AttributeLayout {
+        accessor: usize,
+        semantic: String,
+        found: String,
+    },
+}
+
+/// Errors while reading a glTF scene.
+#[derive(Debug, thiserror::Error)]
+pub enum LoadError {
+    #[error("cannot read {path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: not a valid glTF 2.0 file: {source}")]
+    Parse { path: PathBuf, source: gltf::Error },
+    #[error("{path}: {what} uri \"{uri}\" refused: {reason}")]
+    UriRefused {
+        path: PathBuf,
+        what: String,
+        uri: String,
+        reason: &'static str,
+    },
+    #[error("{path}: {what} uri \"{uri}\": cannot read {resolved}: {source}")]
+    UriRead {
+        path: PathBuf,
+        what: String,
+        uri: String,
+        resolved: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: {what}: malformed data: URI ({reason})")]
+    DataUri {
+        path: PathBuf,
+        what: String,
+        reason: String,
+    },
+    #[error("{path}: buffer {buffer} holds {actual} bytes but declares byteLength {expected}")]
+    BufferLength {
+        path: PathBuf,
+        buffer: usize,
+        expected: usize,
+        actual: usize,
+    },
+    #[error("{path}: buffer {buffer} refers to the GLB binary chunk, but the file has none")]
+    MissingBinChunk { path: PathBuf, buffer: usize },
+    #[error("{path}: {mesh} primitive {primitive}: {problem}")]
+    Primitive {
+        path: PathBuf,
+        mesh: MeshName,
+        primitive: usize,
+        problem: PrimitiveProblem,
+    },
+    #[error("{path}: image {image}: cannot decode: {source}")]
+    ImageDecode {
+        path: PathBuf,
+        image: usize,
+        source: image::ImageError,
+    },
+    #[error("{path}: image {image}: unsupported image type {found} (PNG and JPEG are supported)")]
+    ImageType {
+        path: PathBuf,
+        image: usize,
+        found: String,
+    },
+    #[error("{path}: node {node} has an invalid transform ({reason})")]
+    NodeTransform {
+        path: PathBuf,
+        node: usize,
+        reason: &'static str,
+    },
+    #[error("{path}: the scene holds no triangles")]
+    NoTriangles { path: PathBuf },
+}
+
+impl LoadError {
+    /// Whose fault this is.
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            LoadError::Io { .. } => ErrorKind::Caller,
+            LoadError::ImageType { .. } => ErrorKind::Unsupported,
+            LoadError::Primitive {
+                problem: PrimitiveProblem::AttributeLayout { .. },
+                ..
+            } => ErrorKind::Unsupported,
+            LoadError::Parse { source, .. } if is_unsupported_extension(source) => {
+                ErrorKind::Unsupported
+            }
+            _ => ErrorKind::InvalidInput,
+        }
+    }
+}
+
+fn is_unsupported_extension(error: &gltf::Error) -> bool {
+    matches!(error, gltf::Error::Validation(list)
+        if list.iter().any(|(_, e)| matches!(e, gltf::json::validation::Error::Unsupported)))
+}
+
+/// Errors while generating and writing a sample scene.
+#[derive(Debug, thiserror::Error)]
+pub enum SampleError {
+    #[error("unknown sample \"{0}\" (known: cornell, room, cabin)")]
+    UnknownSample(String),
+    #[error("--triangles {0} is out of range ({1})")]
+    TriangleCount(usize, &'static str),
+    #[error("cannot write {path}: {source}")]
+    Write {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("internal error while encoding the sample: {0}")]
+    Encode(String),
+}
+
+impl SampleError {
+    /// Whose fault this is.
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            SampleError::UnknownSample(_) | SampleError::TriangleCount(..) => ErrorKind::Caller,
+            SampleError::Write { .. } => ErrorKind::Caller,
+            SampleError::Encode(_) => ErrorKind::Internal,
+        }
+    }
+}

@@ -1,0 +1,260 @@
+//! The scene model every stage reads: world-space triangles with per-vertex illuminance.
+//!
+//! # Coordinates
+//! Positions are stored as `f32` **relative to [`Scene::origin`]** (an `f64` point, the centre of
+//! the scene's world bounds). Node transforms are composed in `f64` from the file's JSON numbers,
+//! so a building placed at site coordinates (1e5–1e6 m) keeps sub-millimetre precision: `f32`
+//! near the origin resolves about 60 µm at 1 km. Writers add `origin` back on output.
+//!
+//! # Guarantees after [`read::load`] returns
+//! Later stages rely on these and never re-check them:
+//! - every position, normal, texture coordinate and illuminance value is finite;
+//! - every normal has unit length;
+//! - illuminance is non-negative (lux, RGB; a SCALAR input is copied to all three channels);
+//! - every triangle's indices are in range, its three vertices are distinct, its area is not
+//!   degenerate, and its winding is counter-clockwise seen from its front (the glTF rule, with
+//!   mirroring node transforms already compensated);
+//! - every triangle's material id and every material's texture id are in range;
+//! - `uv` holds, per vertex, the texture coordinate set its material's base colour texture uses
+//!   (zero when the material has no texture);
+//! - the scene holds at least one triangle.
+//!
+//! What the input had that broke these rules is counted in [`Warnings`], never silently fixed.
+
+pub mod read;
+mod uri;
+
+use glam::{DVec3, Vec2, Vec3, Vec4};
+
+pub use read::{load, LoadOptions, MissingIlluminance};
+
+/// Index into [`Scene::materials`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct MaterialId(pub u32);
+
+/// Index into [`Scene::textures`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct TextureId(pub u32);
+
+/// A loaded scene. See the module documentation for the guarantees it makes.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// World position of the local origin, metres. `world = origin + position`.
+    pub origin: DVec3,
+    /// Per-vertex data, all the same length.
+    pub vertices: Vertices,
+    pub triangles: Vec<Triangle>,
+    pub materials: Vec<Material>,
+    pub textures: Vec<Texture>,
+    /// What the file held, for `inspect` and the report.
+    pub source: SourceSummary,
+    pub warnings: Warnings,
+}
+
+/// Per-vertex attributes (structure of arrays: stages read one attribute at a time).
+#[derive(Clone, Debug, Default)]
+pub struct Vertices {
+    /// Local position (relative to [`Scene::origin`]), metres.
+    pub position: Vec<Vec3>,
+    /// World-space unit normal.
+    pub normal: Vec<Vec3>,
+    /// Illuminance, lux, linear RGB.
+    pub illuminance: Vec<Vec3>,
+    /// Base colour texture coordinate, glTF convention (origin at the image's top-left).
+    pub uv: Vec<Vec2>,
+}
+
+impl Vertices {
+    pub fn len(&self) -> usize {
+        self.position.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.position.is_empty()
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Triangle {
+    pub vertices: [u32; 3],
+    pub material: MaterialId,
+}
+
+/// The part of a glTF material a bake needs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Material {
+    pub name: Option<String>,
+    /// Index of the glTF material, `None` for the glTF default material.
+    pub source_index: Option<usize>,
+    /// Linear RGBA base colour factor. Default: (1, 1, 1, 1).
+    pub base_color_factor: Vec4,
+    pub base_color_texture: Option<TextureRef>,
+    pub double_sided: bool,
+}
+
+impl Material {
+    /// The glTF default material (spec 3.9.6): white, single-sided, untextured.
+    pub fn gltf_default() -> Material {
+        Material {
+            name: None,
+            source_index: None,
+            base_color_factor: Vec4::ONE,
+            base_color_texture: None,
+            double_sided: false,
+        }
+    }
+}
+
+/// A base colour texture as a material uses it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TextureRef {
+    pub texture: TextureId,
+    /// The glTF `texCoord` set the file names; [`Vertices::uv`] already holds that set.
+    pub tex_coord: u32,
+}
+
+/// A decoded base colour texture with its sampler.
+#[derive(Clone, Debug)]
+pub struct Texture {
+    /// Index of the glTF texture it came from.
+    pub source_index: usize,
+    /// 8-bit sRGB-encoded RGBA, row 0 at the top (glTF's UV origin).
+    pub image: image::RgbaImage,
+    pub wrap_s: Wrap,
+    pub wrap_t: Wrap,
+}
+
+/// Texture wrap mode (glTF sampler `wrapS` / `wrapT`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Wrap {
+    Repeat,
+    ClampToEdge,
+    MirroredRepeat,
+}
+
+/// The input attribute's declared type.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum IlluminanceType {
+    Vec3,
+    Scalar,
+}
+
+/// What the file held, before flattening.
+#[derive(Clone, Debug, Default)]
+pub struct SourceSummary {
+    pub meshes: usize,
+    /// Primitives of all meshes in the file (each counted once, however often it is placed).
+    pub primitives: usize,
+    /// Mesh placements (node → mesh) in the scene that was loaded.
+    pub mesh_instances: usize,
+    /// Name of the illuminance attribute read.
+    pub attribute: String,
+    /// Types of the illuminance attribute seen, each listed once.
+    pub illuminance_types: Vec<IlluminanceType>,
+}
+
+/// Counts of recoverable oddities in the input. Each is counted, reported and handled as its doc
+/// says; none stops loading.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Warnings {
+    /// Zero-area triangles (including repeated indices); dropped.
+    pub degenerate_triangles: usize,
+    /// Triangles with a non-finite vertex position; dropped.
+    pub non_finite_positions: usize,
+    /// NaN illuminance components; set to 0.
+    pub nan_illuminance: usize,
+    /// Infinite illuminance components; set to 0.
+    pub inf_illuminance: usize,
+    /// Negative illuminance components; set to 0.
+    pub negative_illuminance: usize,
+    /// Vertex normals missing, zero or non-finite, computed from the triangles instead.
+    pub computed_normals: usize,
+    /// Primitives of points or lines; skipped.
+    pub non_triangle_primitives: usize,
+    /// Primitives without the illuminance attribute, read as zero (`--missing-illuminance zero`).
+    pub missing_illuminance_zeroed: usize,
+    /// Primitives without the illuminance attribute, skipped (`--missing-illuminance skip`).
+    pub missing_illuminance_skipped: usize,
+    /// Names of extensions the file uses that lumatlas ignores.
+    pub ignored_extensions: Vec<String>,
+}
+
+impl Warnings {
+    /// Human-readable lines, one per non-zero count.
+    pub fn lines(&self) -> Vec<String> {
+        let counts = [
+            (self.degenerate_triangles, "degenerate triangles dropped"),
+            (self.non_finite_positions, "triangles with non-finite positions dropped"),
+            (self.nan_illuminance, "NaN illuminance values set to 0"),
+            (self.inf_illuminance, "infinite illuminance values set to 0"),
+            (self.negative_illuminance, "negative illuminance values set to 0"),
+            (self.computed_normals, "vertex normals computed (missing or invalid)"),
+            (self.non_triangle_primitives, "point/line primitives skipped"),
+            (self.missing_illuminance_zeroed, "primitives without illuminance read as 0"),
+            (self.missing_illuminance_skipped, "primitives without illuminance skipped"),
+        ];
+        let mut lines: Vec<String> = counts
+            .iter()
+            .filter(|(n, _)| *n > 0)
+            .map(|(n, what)| format!("{n} {what}"))
+            .collect();
+        if !self.ignored_extensions.is_empty() {
+            lines.push(format!("extensions ignored: {}", self.ignored_extensions.join(", ")));
+        }
+        lines
+    }
+}
+
+/// Axis-aligned bounds in `f64`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bounds {
+    pub min: DVec3,
+    pub max: DVec3,
+}
+
+impl Bounds {
+    pub const EMPTY: Bounds = Bounds {
+        min: DVec3::splat(f64::INFINITY),
+        max: DVec3::splat(f64::NEG_INFINITY),
+    };
+
+    pub fn include(&mut self, p: DVec3) {
+        self.min = self.min.min(p);
+        self.max = self.max.max(p);
+    }
+
+    pub fn center(&self) -> DVec3 {
+        (self.min + self.max) * 0.5
+    }
+
+    pub fn size(&self) -> DVec3 {
+        self.max - self.min
+    }
+}
+
+impl Scene {
+    /// World-space bounds of all vertices.
+    pub fn world_bounds(&self) -> Bounds {
+        let mut b = Bounds::EMPTY;
+        for p in &self.vertices.position {
+            b.include(self.origin + p.as_dvec3());
+        }
+        b
+    }
+
+    /// World position of vertex `v`, in `f64`.
+    pub fn world_position(&self, v: u32) -> DVec3 {
+        self.origin + self.vertices.position[v as usize].as_dvec3()
+    }
+
+    /// Area of one triangle, m².
+    pub fn triangle_area(&self, t: &Triangle) -> f64 {
+        let [a, b, c] = t.vertices.map(|v| self.vertices.position[v as usize].as_dvec3());
+        0.5 * (b - a).cross(c - a).length()
+    }
+
+    /// Total surface area, m².
+    pub fn surface_area(&self) -> f64 {
+        self.triangles.iter().map(|t| self.triangle_area(t)).sum()
+    }
+}

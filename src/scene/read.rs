@@ -1,0 +1,842 @@
+//! The glTF 2.0 reader: `.gltf` (external `.bin`, `data:` URIs) and `.glb`, images PNG/JPEG from
+//! files, `data:` URIs or buffer views. Flattens the node hierarchy into world-space triangles and
+//! establishes the guarantees listed in the [`crate::scene`] module documentation.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use glam::{DMat3, DMat4, DQuat, DVec3, Vec2, Vec3, Vec4};
+use gltf::accessor::{DataType, Dimensions};
+use gltf::mesh::Mode;
+use rayon::prelude::*;
+
+use super::{
+    uri, Bounds, IlluminanceType, Material, MaterialId, Scene, SourceSummary, Texture, TextureId,
+    TextureRef, Triangle, Vertices, Warnings, Wrap,
+};
+use crate::error::{LoadError, MeshName, PrimitiveProblem};
+
+/// Default name of the per-vertex illuminance attribute.
+pub const DEFAULT_ATTRIBUTE: &str = "_ILLUMINANCE";
+
+/// What to do with a triangle primitive that lacks the illuminance attribute.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum MissingIlluminance {
+    /// Stop with an error naming mesh and primitive.
+    #[default]
+    Error,
+    /// Read it as 0 lux (counted as a warning).
+    Zero,
+    /// Leave the primitive out (counted as a warning).
+    Skip,
+}
+
+/// Options of the input stage.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct LoadOptions {
+    /// Name of the per-vertex illuminance attribute. Default: `_ILLUMINANCE`.
+    pub attribute: String,
+    /// Default: [`MissingIlluminance::Error`].
+    pub missing_illuminance: MissingIlluminance,
+}
+
+impl Default for LoadOptions {
+    fn default() -> Self {
+        LoadOptions {
+            attribute: DEFAULT_ATTRIBUTE.to_string(),
+            missing_illuminance: MissingIlluminance::Error,
+        }
+    }
+}
+
+/// Loads a glTF or GLB file into a [`Scene`].
+pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
+    // Step 1 - parse the document and resolve its buffers.
+    let bytes = std::fs::read(path).map_err(|source| LoadError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let parse_error = |source| LoadError::Parse {
+        path: path.to_path_buf(),
+        source,
+    };
+    let gltf = gltf::Gltf::from_slice(&bytes).map_err(parse_error)?;
+    let transforms = node_transforms(path, &bytes, gltf.document.nodes().len())?;
+    let document = gltf.document;
+    let buffers = load_buffers(path, &document, gltf.blob)?;
+
+    // Step 2 - flatten the node hierarchy into (mesh, world matrix) placements.
+    let placements = placements(path, &document, &transforms)?;
+
+    // Step 3 - read each placed primitive into world space.
+    let mut reader = Reader {
+        path,
+        options,
+        buffers: &buffers,
+        staging: Staging::default(),
+        materials: HashMap::new(),
+        scene_materials: Vec::new(),
+        textures: HashMap::new(),
+        texture_sources: Vec::new(),
+        illuminance_types: Vec::new(),
+        warnings: Warnings::default(),
+    };
+    let mut cache: HashMap<usize, Vec<Option<SourcePrimitive>>> = HashMap::new();
+    for (mesh, world) in &placements {
+        if !cache.contains_key(&mesh.index()) {
+            let read = reader.read_mesh(mesh)?;
+            cache.insert(mesh.index(), read);
+        }
+        for (primitive, source) in mesh.primitives().zip(&cache[&mesh.index()]) {
+            if let Some(source) = source {
+                let material = reader.material(&primitive.material());
+                reader.place(source, world, material);
+            }
+        }
+    }
+
+    // Step 4 - decode the textures the used materials need (in parallel: they are independent).
+    let textures = reader
+        .texture_sources
+        .par_iter()
+        .map(|texture| decode_texture(path, &document, &buffers, texture))
+        .collect::<Result<Vec<_>, _>>()?;
+
+    // Step 5 - recentre on the bounds, sanitise illuminance, check there is something to bake.
+    let Reader {
+        staging,
+        scene_materials,
+        illuminance_types,
+        mut warnings,
+        ..
+    } = reader;
+    if staging.triangles.is_empty() {
+        return Err(LoadError::NoTriangles {
+            path: path.to_path_buf(),
+        });
+    }
+    warnings.ignored_extensions = document.extensions_used().map(str::to_string).collect();
+    let mut vertices = staging.vertices;
+    sanitise_illuminance(&mut vertices.illuminance, &mut warnings);
+    let mut bounds = Bounds::EMPTY;
+    staging.world.iter().for_each(|p| bounds.include(*p));
+    let origin = bounds.center();
+    vertices.position = staging.world.iter().map(|p| (*p - origin).as_vec3()).collect();
+
+    let source = SourceSummary {
+        meshes: document.meshes().len(),
+        primitives: document.meshes().map(|m| m.primitives().len()).sum(),
+        mesh_instances: placements.len(),
+        attribute: options.attribute.clone(),
+        illuminance_types,
+    };
+    Ok(Scene {
+        origin,
+        vertices,
+        triangles: staging.triangles,
+        materials: scene_materials,
+        textures,
+        source,
+        warnings,
+    })
+}
+
+/// Node-local matrices, read from the JSON text in `f64`: `gltf-json` parses transforms as `f32`,
+/// which would move a node at 6·10⁶ m by up to 25 cm.
+fn node_transforms(path: &Path, bytes: &[u8], count: usize) -> Result<Vec<DMat4>, LoadError> {
+    let parse_error = |source| LoadError::Parse {
+        path: path.to_path_buf(),
+        source,
+    };
+    let json_bytes = if bytes.starts_with(b"glTF") {
+        gltf::binary::Glb::from_slice(bytes)
+            .map_err(parse_error)?
+            .json
+            .into_owned()
+    } else {
+        bytes.to_vec()
+    };
+    let json: serde_json::Value = serde_json::from_slice(&json_bytes)
+        .map_err(|e| parse_error(gltf::Error::Deserialize(e)))?;
+    let nodes = json.get("nodes").and_then(|n| n.as_array());
+    (0..count)
+        .map(|i| {
+            let node = nodes.and_then(|n| n.get(i));
+            let numbers = |key: &str| -> Option<Vec<f64>> {
+                let values = node?.get(key)?.as_array()?;
+                values.iter().map(|v| v.as_f64()).collect()
+            };
+            let invalid = |reason| LoadError::NodeTransform {
+                path: path.to_path_buf(),
+                node: i,
+                reason,
+            };
+            let matrix = if let Some(m) = numbers("matrix") {
+                let m: [f64; 16] = m.try_into().map_err(|_| invalid("matrix needs 16 numbers"))?;
+                DMat4::from_cols_array(&m)
+            } else {
+                let t = numbers("translation").unwrap_or(vec![0.0; 3]);
+                let r = numbers("rotation").unwrap_or(vec![0.0, 0.0, 0.0, 1.0]);
+                let s = numbers("scale").unwrap_or(vec![1.0; 3]);
+                if t.len() != 3 || r.len() != 4 || s.len() != 3 {
+                    return Err(invalid("translation, rotation or scale has the wrong length"));
+                }
+                let q = DQuat::from_xyzw(r[0], r[1], r[2], r[3]);
+                if !(q.length() > 0.0) {
+                    return Err(invalid("rotation quaternion has zero length"));
+                }
+                DMat4::from_scale_rotation_translation(
+                    DVec3::from_slice(&s),
+                    q.normalize(),
+                    DVec3::from_slice(&t),
+                )
+            };
+            if !matrix.is_finite() {
+                return Err(invalid("non-finite numbers"));
+            }
+            Ok(matrix)
+        })
+        .collect()
+}
+
+fn load_buffers(
+    path: &Path,
+    document: &gltf::Document,
+    mut blob: Option<Vec<u8>>,
+) -> Result<Vec<Vec<u8>>, LoadError> {
+    document
+        .buffers()
+        .map(|buffer| {
+            let data = match buffer.source() {
+                gltf::buffer::Source::Bin => {
+                    blob.take().ok_or_else(|| LoadError::MissingBinChunk {
+                        path: path.to_path_buf(),
+                        buffer: buffer.index(),
+                    })?
+                }
+                gltf::buffer::Source::Uri(u) => {
+                    uri::read(path, &format!("buffer {}", buffer.index()), u)?
+                }
+            };
+            if data.len() < buffer.length() {
+                return Err(LoadError::BufferLength {
+                    path: path.to_path_buf(),
+                    buffer: buffer.index(),
+                    expected: buffer.length(),
+                    actual: data.len(),
+                });
+            }
+            Ok(data)
+        })
+        .collect()
+}
+
+/// Every (mesh, world matrix) placement of the scene to load: the default scene, else the first,
+/// else (a file without scenes) every root node.
+fn placements<'a>(
+    path: &Path,
+    document: &'a gltf::Document,
+    transforms: &[DMat4],
+) -> Result<Vec<(gltf::Mesh<'a>, DMat4)>, LoadError> {
+    let roots: Vec<gltf::Node> = match document.default_scene().or(document.scenes().next()) {
+        Some(scene) => scene.nodes().collect(),
+        None => {
+            let mut is_child = vec![false; document.nodes().len()];
+            for node in document.nodes() {
+                node.children().for_each(|c| is_child[c.index()] = true);
+            }
+            document.nodes().filter(|n| !is_child[n.index()]).collect()
+        }
+    };
+    let mut out = Vec::new();
+    let mut stack: Vec<(gltf::Node, DMat4, usize)> =
+        roots.into_iter().map(|n| (n, DMat4::IDENTITY, 0)).collect();
+    while let Some((node, parent, depth)) = stack.pop() {
+        if depth > transforms.len() {
+            return Err(LoadError::NodeTransform {
+                path: path.to_path_buf(),
+                node: node.index(),
+                reason: "the node hierarchy has a cycle",
+            });
+        }
+        let world = parent * transforms[node.index()];
+        if let Some(mesh) = node.mesh() {
+            out.push((mesh, world));
+        }
+        for child in node.children() {
+            stack.push((child, world, depth + 1));
+        }
+    }
+    Ok(out)
+}
+
+/// A primitive as read from its accessors, in mesh space, before placement.
+struct SourcePrimitive {
+    positions: Vec<Vec3>,
+    normals: Option<Vec<Vec3>>,
+    uvs: Option<Vec<Vec2>>,
+    illuminance: Option<Vec<Vec3>>,
+    triangles: Vec<[u32; 3]>,
+}
+
+/// The scene as it grows, positions still in world `f64`.
+#[derive(Default)]
+struct Staging {
+    world: Vec<DVec3>,
+    vertices: Vertices,
+    triangles: Vec<Triangle>,
+}
+
+/// A base colour texture to decode: glTF texture index.
+struct TextureSource {
+    texture: usize,
+}
+
+struct Reader<'a> {
+    path: &'a Path,
+    options: &'a LoadOptions,
+    buffers: &'a [Vec<u8>],
+    staging: Staging,
+    materials: HashMap<Option<usize>, MaterialId>,
+    scene_materials: Vec<Material>,
+    textures: HashMap<usize, TextureId>,
+    texture_sources: Vec<TextureSource>,
+    illuminance_types: Vec<IlluminanceType>,
+    warnings: Warnings,
+}
+
+impl Reader<'_> {
+    /// Reads every primitive of a mesh; `None` for those skipped (with their warning counted).
+    fn read_mesh(&mut self, mesh: &gltf::Mesh) -> Result<Vec<Option<SourcePrimitive>>, LoadError> {
+        mesh.primitives()
+            .map(|primitive| {
+                self.read_primitive(&primitive)
+                    .map_err(|problem| LoadError::Primitive {
+                        path: self.path.to_path_buf(),
+                        mesh: MeshName {
+                            index: mesh.index(),
+                            name: mesh.name().map(str::to_string),
+                        },
+                        primitive: primitive.index(),
+                        problem,
+                    })
+            })
+            .collect()
+    }
+
+    fn read_primitive(
+        &mut self,
+        primitive: &gltf::Primitive,
+    ) -> Result<Option<SourcePrimitive>, PrimitiveProblem> {
+        if matches!(
+            primitive.mode(),
+            Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip
+        ) {
+            self.warnings.non_triangle_primitives += 1;
+            return Ok(None);
+        }
+        let illuminance_accessor = primitive
+            .attributes()
+            .find(|(semantic, _)| semantic.to_string() == self.options.attribute)
+            .map(|(_, accessor)| accessor);
+        let illuminance = match &illuminance_accessor {
+            Some(accessor) => Some(self.read_illuminance(accessor.clone())?),
+            None => match self.options.missing_illuminance {
+                MissingIlluminance::Error => {
+                    return Err(PrimitiveProblem::IlluminanceMissing {
+                        attribute: self.options.attribute.clone(),
+                    })
+                }
+                MissingIlluminance::Skip => {
+                    self.warnings.missing_illuminance_skipped += 1;
+                    return Ok(None);
+                }
+                MissingIlluminance::Zero => {
+                    self.warnings.missing_illuminance_zeroed += 1;
+                    None
+                }
+            },
+        };
+
+        let position_accessor = primitive
+            .get(&gltf::Semantic::Positions)
+            .ok_or(PrimitiveProblem::NoPositions)?;
+        expect_layout(&position_accessor, "POSITION", Dimensions::Vec3)?;
+        let positions: Vec<Vec3> = read_accessor::<[f32; 3]>(&position_accessor, self.buffers, "POSITION")?
+            .into_iter()
+            .map(Vec3::from)
+            .collect();
+        let count = positions.len();
+        let check_count = |accessor: &gltf::Accessor, semantic: &str, found: usize| {
+            if found == count {
+                Ok(())
+            } else {
+                Err(PrimitiveProblem::AttributeCount {
+                    accessor: accessor.index(),
+                    semantic: semantic.to_string(),
+                    expected: count,
+                    found,
+                })
+            }
+        };
+        if let (Some(values), Some(accessor)) = (&illuminance, &illuminance_accessor) {
+            check_count(accessor, &self.options.attribute, values.len())?;
+        }
+
+        // Normals that are not FLOAT VEC3 break the spec; they are recomputed rather than trusted.
+        let normals = match primitive.get(&gltf::Semantic::Normals) {
+            Some(a) if a.data_type() == DataType::F32 && a.dimensions() == Dimensions::Vec3 => {
+                let n: Vec<Vec3> = read_accessor::<[f32; 3]>(&a, self.buffers, "NORMAL")?
+                    .into_iter()
+                    .map(Vec3::from)
+                    .collect();
+                check_count(&a, "NORMAL", n.len())?;
+                Some(n)
+            }
+            _ => None,
+        };
+
+        let uvs = match primitive.material().pbr_metallic_roughness().base_color_texture() {
+            Some(info) => {
+                let set = info.tex_coord();
+                let semantic = format!("TEXCOORD_{set}");
+                let accessor = primitive
+                    .get(&gltf::Semantic::TexCoords(set))
+                    .ok_or_else(|| PrimitiveProblem::AccessorOutOfBounds {
+                        accessor: usize::MAX,
+                        semantic: semantic.clone(),
+                    })?;
+                let uvs = read_tex_coords(&accessor, self.buffers, &semantic)?;
+                check_count(&accessor, &semantic, uvs.len())?;
+                Some(uvs)
+            }
+            None => None,
+        };
+
+        let indices: Vec<u32> = match primitive.indices() {
+            Some(accessor) => read_indices(&accessor, self.buffers)?,
+            None => (0..count as u32).collect(),
+        };
+        if let Some(&index) = indices.iter().find(|&&i| i as usize >= count) {
+            return Err(PrimitiveProblem::IndexOutOfRange {
+                index,
+                vertices: count,
+            });
+        }
+        Ok(Some(SourcePrimitive {
+            positions,
+            normals,
+            uvs,
+            illuminance,
+            triangles: triangulate(primitive.mode(), &indices),
+        }))
+    }
+
+    fn read_illuminance(&mut self, accessor: gltf::Accessor) -> Result<Vec<Vec3>, PrimitiveProblem> {
+        let kind = match (accessor.data_type(), accessor.dimensions()) {
+            (DataType::F32, Dimensions::Vec3) => IlluminanceType::Vec3,
+            (DataType::F32, Dimensions::Scalar) => IlluminanceType::Scalar,
+            (data_type, dimensions) => {
+                return Err(PrimitiveProblem::IlluminanceType {
+                    attribute: self.options.attribute.clone(),
+                    found: format!(
+                        "{} {}",
+                        data_type_name(data_type),
+                        dimensions_name(dimensions)
+                    ),
+                })
+            }
+        };
+        if !self.illuminance_types.contains(&kind) {
+            self.illuminance_types.push(kind);
+        }
+        let attribute = &self.options.attribute;
+        Ok(match kind {
+            IlluminanceType::Vec3 => read_accessor::<[f32; 3]>(&accessor, self.buffers, attribute)?
+                .into_iter()
+                .map(Vec3::from)
+                .collect(),
+            IlluminanceType::Scalar => read_accessor::<f32>(&accessor, self.buffers, attribute)?
+                .into_iter()
+                .map(Vec3::splat)
+                .collect(),
+        })
+    }
+
+    /// The scene material for a glTF material, created on first use.
+    fn material(&mut self, material: &gltf::Material) -> MaterialId {
+        if let Some(id) = self.materials.get(&material.index()) {
+            return *id;
+        }
+        let pbr = material.pbr_metallic_roughness();
+        let base_color_texture = pbr.base_color_texture().map(|info| {
+            let index = info.texture().index();
+            let next = TextureId(self.texture_sources.len() as u32);
+            let texture = *self.textures.entry(index).or_insert_with(|| {
+                self.texture_sources.push(TextureSource { texture: index });
+                next
+            });
+            TextureRef {
+                texture,
+                tex_coord: info.tex_coord(),
+            }
+        });
+        let id = MaterialId(self.scene_materials.len() as u32);
+        self.scene_materials.push(Material {
+            name: material.name().map(str::to_string),
+            source_index: material.index(),
+            base_color_factor: Vec4::from(pbr.base_color_factor()),
+            base_color_texture,
+            double_sided: material.double_sided(),
+        });
+        self.materials.insert(material.index(), id);
+        id
+    }
+
+    /// Places one primitive into the scene with a world matrix: transforms positions and normals,
+    /// drops degenerate triangles, computes missing normals, keeps only referenced vertices.
+    fn place(&mut self, source: &SourcePrimitive, world: &DMat4, material: MaterialId) {
+        // Step 1 - positions to world space; a mirroring matrix reverses the winding (glTF 3.7.4).
+        let positions: Vec<DVec3> = source
+            .positions
+            .iter()
+            .map(|p| world.transform_point3(p.as_dvec3()))
+            .collect();
+        let linear = DMat3::from_mat4(*world);
+        let det = linear.determinant();
+        let normal_matrix = (det.abs() > 1e-300).then(|| linear.inverse().transpose());
+
+        // Step 2 - keep triangles with finite, non-degenerate geometry.
+        let mut kept: Vec<[u32; 3]> = Vec::with_capacity(source.triangles.len());
+        for &tri in &source.triangles {
+            let [a, b, c] = tri.map(|v| positions[v as usize]);
+            if !(a.is_finite() && b.is_finite() && c.is_finite()) {
+                self.warnings.non_finite_positions += 1;
+            } else if is_degenerate(a, b, c) {
+                self.warnings.degenerate_triangles += 1;
+            } else {
+                kept.push(if det < 0.0 { [tri[0], tri[2], tri[1]] } else { tri });
+            }
+        }
+
+        // Step 3 - normals: the file's, transformed, where valid; else area-weighted face normals.
+        let mut normals: Vec<DVec3> = match (&source.normals, normal_matrix) {
+            (Some(n), Some(m)) => n.iter().map(|n| (m * n.as_dvec3()).normalize_or_zero()).collect(),
+            _ => vec![DVec3::ZERO; positions.len()],
+        };
+        let invalid: Vec<bool> = normals.iter().map(|n| !(n.is_finite() && n.length() > 0.5)).collect();
+        if invalid.iter().any(|&b| b) {
+            let mut sums = vec![DVec3::ZERO; positions.len()];
+            for tri in &kept {
+                let [a, b, c] = tri.map(|v| positions[v as usize]);
+                let face = (b - a).cross(c - a);
+                tri.iter().for_each(|&v| sums[v as usize] += face);
+            }
+            for (v, bad) in invalid.iter().enumerate() {
+                if *bad {
+                    normals[v] = sums[v].normalize_or(DVec3::Z);
+                }
+            }
+        }
+
+        // Step 4 - append referenced vertices only, remapping indices.
+        let mut remap = vec![u32::MAX; positions.len()];
+        let staging = &mut self.staging;
+        for tri in &kept {
+            let mut out = [0u32; 3];
+            for (k, &v) in tri.iter().enumerate() {
+                let v = v as usize;
+                if remap[v] == u32::MAX {
+                    remap[v] = staging.world.len() as u32;
+                    staging.world.push(positions[v]);
+                    staging.vertices.normal.push(normals[v].as_vec3());
+                    if invalid[v] {
+                        self.warnings.computed_normals += 1;
+                    }
+                    staging.vertices.illuminance.push(
+                        source.illuminance.as_ref().map_or(Vec3::ZERO, |e| e[v]),
+                    );
+                    let uv = source.uvs.as_ref().map_or(Vec2::ZERO, |t| t[v]);
+                    staging.vertices.uv.push(if uv.is_finite() { uv } else { Vec2::ZERO });
+                }
+                out[k] = remap[v];
+            }
+            staging.triangles.push(Triangle {
+                vertices: out,
+                material,
+            });
+        }
+    }
+}
+
+/// A triangle is degenerate when its area is negligible against its edge lengths (a sliver whose
+/// sine of the largest angle is below 1e-10, or repeated vertices).
+fn is_degenerate(a: DVec3, b: DVec3, c: DVec3) -> bool {
+    let twice_area = (b - a).cross(c - a).length();
+    let longest_sq = (b - a).length_squared().max((c - a).length_squared()).max((c - b).length_squared());
+    !(twice_area > 1e-10 * longest_sq)
+}
+
+/// Triangle list from a triangle mode and its indices (glTF 2.0, 3.7.2.1).
+pub(crate) fn triangulate(mode: Mode, indices: &[u32]) -> Vec<[u32; 3]> {
+    let n = indices.len();
+    match mode {
+        Mode::Triangles => indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+        Mode::TriangleStrip => (0..n.saturating_sub(2))
+            .map(|i| {
+                if i % 2 == 0 {
+                    [indices[i], indices[i + 1], indices[i + 2]]
+                } else {
+                    [indices[i], indices[i + 2], indices[i + 1]]
+                }
+            })
+            .collect(),
+        Mode::TriangleFan => (0..n.saturating_sub(2))
+            .map(|i| [indices[i + 1], indices[i + 2], indices[0]])
+            .collect(),
+        Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip => Vec::new(),
+    }
+}
+
+/// NaN, infinite and negative components become 0, each counted.
+fn sanitise_illuminance(values: &mut [Vec3], warnings: &mut Warnings) {
+    for v in values.iter_mut() {
+        for c in v.as_mut() {
+            if c.is_nan() {
+                warnings.nan_illuminance += 1;
+                *c = 0.0;
+            } else if c.is_infinite() {
+                warnings.inf_illuminance += 1;
+                *c = 0.0;
+            } else if *c < 0.0 {
+                warnings.negative_illuminance += 1;
+                *c = 0.0;
+            }
+        }
+    }
+}
+
+fn expect_layout(
+    accessor: &gltf::Accessor,
+    semantic: &str,
+    dimensions: Dimensions,
+) -> Result<(), PrimitiveProblem> {
+    if accessor.data_type() == DataType::F32 && accessor.dimensions() == dimensions {
+        Ok(())
+    } else {
+        Err(PrimitiveProblem::AttributeLayout {
+            accessor: accessor.index(),
+            semantic: semantic.to_string(),
+            found: format!(
+                "{} {} (only FLOAT {} is supported)",
+                data_type_name(accessor.data_type()),
+                dimensions_name(accessor.dimensions()),
+                dimensions_name(dimensions)
+            ),
+        })
+    }
+}
+
+/// Reads an accessor, refusing (instead of panicking on) layouts that do not fit their buffers.
+fn read_accessor<T: gltf::accessor::Item>(
+    accessor: &gltf::Accessor,
+    buffers: &[Vec<u8>],
+    semantic: &str,
+) -> Result<Vec<T>, PrimitiveProblem> {
+    let out_of_bounds = || PrimitiveProblem::AccessorOutOfBounds {
+        accessor: accessor.index(),
+        semantic: semantic.to_string(),
+    };
+    let element = std::mem::size_of::<T>();
+    if accessor.count() == 0 || accessor.size() != element {
+        return Err(out_of_bounds());
+    }
+    let views = std::iter::once(accessor.view()).chain(accessor.sparse().map(|s| Some(s.values().view())));
+    for view in views.flatten() {
+        if view.stride().is_some_and(|s| s < element) {
+            return Err(out_of_bounds());
+        }
+    }
+    if accessor.sparse().is_some_and(|s| s.count() == 0) {
+        return Err(out_of_bounds());
+    }
+    let iter = gltf::accessor::Iter::<T>::new(accessor.clone(), |b: gltf::Buffer| {
+        buffers.get(b.index()).map(Vec::as_slice)
+    })
+    .ok_or_else(out_of_bounds)?;
+    let values: Vec<T> = iter.collect();
+    if values.len() != accessor.count() {
+        return Err(out_of_bounds());
+    }
+    Ok(values)
+}
+
+fn read_tex_coords(
+    accessor: &gltf::Accessor,
+    buffers: &[Vec<u8>],
+    semantic: &str,
+) -> Result<Vec<Vec2>, PrimitiveProblem> {
+    let layout_error = || PrimitiveProblem::AttributeLayout {
+        accessor: accessor.index(),
+        semantic: semantic.to_string(),
+        found: format!("{} {}", data_type_name(accessor.data_type()), dimensions_name(accessor.dimensions())),
+    };
+    if accessor.dimensions() != Dimensions::Vec2 {
+        return Err(layout_error());
+    }
+    Ok(match accessor.data_type() {
+        DataType::F32 => read_accessor::<[f32; 2]>(accessor, buffers, semantic)?
+            .into_iter()
+            .map(Vec2::from)
+            .collect(),
+        DataType::U8 if accessor.normalized() => read_accessor::<[u8; 2]>(accessor, buffers, semantic)?
+            .into_iter()
+            .map(|[u, v]| Vec2::new(u as f32, v as f32) / 255.0)
+            .collect(),
+        DataType::U16 if accessor.normalized() => read_accessor::<[u16; 2]>(accessor, buffers, semantic)?
+            .into_iter()
+            .map(|[u, v]| Vec2::new(u as f32, v as f32) / 65535.0)
+            .collect(),
+        _ => return Err(layout_error()),
+    })
+}
+
+fn read_indices(accessor: &gltf::Accessor, buffers: &[Vec<u8>]) -> Result<Vec<u32>, PrimitiveProblem> {
+    let semantic = "indices";
+    if accessor.dimensions() != Dimensions::Scalar {
+        return Err(PrimitiveProblem::AccessorOutOfBounds {
+            accessor: accessor.index(),
+            semantic: semantic.to_string(),
+        });
+    }
+    match accessor.data_type() {
+        DataType::U8 => Ok(read_accessor::<u8>(accessor, buffers, semantic)?.into_iter().map(u32::from).collect()),
+        DataType::U16 => Ok(read_accessor::<u16>(accessor, buffers, semantic)?.into_iter().map(u32::from).collect()),
+        DataType::U32 => read_accessor::<u32>(accessor, buffers, semantic),
+        other => Err(PrimitiveProblem::AttributeLayout {
+            accessor: accessor.index(),
+            semantic: semantic.to_string(),
+            found: data_type_name(other).to_string(),
+        }),
+    }
+}
+
+fn decode_texture(
+    path: &Path,
+    document: &gltf::Document,
+    buffers: &[Vec<u8>],
+    source: &TextureSource,
+) -> Result<Texture, LoadError> {
+    let texture = document
+        .textures()
+        .nth(source.texture)
+        .expect("texture indices come from the validated document");
+    let image = texture.source();
+    let index = image.index();
+    let type_error = |found: String| LoadError::ImageType {
+        path: path.to_path_buf(),
+        image: index,
+        found,
+    };
+    let (bytes, declared): (std::borrow::Cow<[u8]>, Option<String>) = match image.source() {
+        gltf::image::Source::View { view, mime_type } => {
+            let data = &buffers[view.buffer().index()];
+            let bytes = data.get(view.offset()..view.offset() + view.length()).ok_or_else(|| {
+                LoadError::BufferLength {
+                    path: path.to_path_buf(),
+                    buffer: view.buffer().index(),
+                    expected: view.offset() + view.length(),
+                    actual: data.len(),
+                }
+            })?;
+            (bytes.into(), Some(mime_type.to_string()))
+        }
+        gltf::image::Source::Uri { uri: u, mime_type } => {
+            let declared = mime_type.map(str::to_string).or(uri::data_uri_mime(u).map(str::to_string));
+            (uri::read(path, &format!("image {index}"), u)?.into(), declared)
+        }
+    };
+    // The bytes decide the format; a declared type only matters when it names neither.
+    let format = match image::guess_format(&bytes) {
+        Ok(f @ (image::ImageFormat::Png | image::ImageFormat::Jpeg)) => f,
+        Ok(other) => return Err(type_error(format!("{other:?}"))),
+        Err(_) => return Err(type_error(declared.unwrap_or_else(|| "unknown".to_string()))),
+    };
+    let decoded = image::load_from_memory_with_format(&bytes, format).map_err(|source| {
+        LoadError::ImageDecode {
+            path: path.to_path_buf(),
+            image: index,
+            source,
+        }
+    })?;
+    let sampler = texture.sampler();
+    Ok(Texture {
+        source_index: texture.index(),
+        image: decoded.to_rgba8(),
+        wrap_s: wrap(sampler.wrap_s()),
+        wrap_t: wrap(sampler.wrap_t()),
+    })
+}
+
+fn wrap(mode: gltf::texture::WrappingMode) -> Wrap {
+    match mode {
+        gltf::texture::WrappingMode::Repeat => Wrap::Repeat,
+        gltf::texture::WrappingMode::ClampToEdge => Wrap::ClampToEdge,
+        gltf::texture::WrappingMode::MirroredRepeat => Wrap::MirroredRepeat,
+    }
+}
+
+fn data_type_name(t: DataType) -> &'static str {
+    match t {
+        DataType::I8 => "BYTE",
+        DataType::U8 => "UNSIGNED_BYTE",
+        DataType::I16 => "SHORT",
+        DataType::U16 => "UNSIGNED_SHORT",
+        DataType::U32 => "UNSIGNED_INT",
+        DataType::F32 => "FLOAT",
+    }
+}
+
+fn dimensions_name(d: Dimensions) -> &'static str {
+    match d {
+        Dimensions::Scalar => "SCALAR",
+        Dimensions::Vec2 => "VEC2",
+        Dimensions::Vec3 => "VEC3",
+        Dimensions::Vec4 => "VEC4",
+        Dimensions::Mat2 => "MAT2",
+        Dimensions::Mat3 => "MAT3",
+        Dimensions::Mat4 => "MAT4",
+    }
+}
+
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn strips_and_fans_follow_the_spec() {
+        let idx = [0, 1, 2, 3, 4];
+        assert_eq!(triangulate(Mode::TriangleStrip, &idx), vec![[0, 1, 2], [1, 3, 2], [2, 3, 4]]);
+        assert_eq!(triangulate(Mode::TriangleFan, &idx), vec![[1, 2, 0], [2, 3, 0], [3, 4, 0]]);
+        assert_eq!(triangulate(Mode::Triangles, &idx), vec![[0, 1, 2]]);
+    }
+
+    #[test]
+    fn illuminance_oddities_are_counted_and_zeroed() {
+        let mut v = vec![Vec3::new(f32::NAN, f32::INFINITY, -1.0), Vec3::new(1.0, 2.0, 3.0)];
+        let mut w = Warnings::default();
+        sanitise_illuminance(&mut v, &mut w);
+        assert_eq!(v[0], Vec3::ZERO);
+        assert_eq!(v[1], Vec3::new(1.0, 2.0, 3.0));
+        assert_eq!((w.nan_illuminance, w.inf_illuminance, w.negative_illuminance), (1, 1, 1));
+    }
+
+    #[test]
+    fn slivers_are_degenerate() {
+        let a = DVec3::ZERO;
+        assert!(is_degenerate(a, DVec3::X, DVec3::X * 2.0));
+        assert!(is_degenerate(a, a, DVec3::Y));
+        assert!(!is_degenerate(a, DVec3::X * 1e-4, DVec3::Y * 1e-4));
+    }
+}
