@@ -62,7 +62,9 @@ pub fn summarize(scene: &Scene) -> Summary {
                     Some(i) => format!("material {i}"),
                     None => "(default material)".to_string(),
                 });
-                let size = m.base_color_texture.map(|t| scene.textures[t.texture.0 as usize].image.dimensions());
+                let size = m
+                    .base_color_texture
+                    .map(|t| scene.textures[t.texture.0 as usize].image.dimensions());
                 (name, size)
             })
             .collect(),
@@ -79,14 +81,22 @@ pub fn summarize(scene: &Scene) -> Summary {
 impl std::fmt::Display for Summary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let mut s = String::new();
-        let _ = writeln!(s, "meshes        {} ({} primitives, {} placements)", self.meshes, self.primitives, self.mesh_instances);
+        let _ = writeln!(
+            s,
+            "meshes        {} ({} primitives, {} placements)",
+            self.meshes, self.primitives, self.mesh_instances
+        );
         let _ = writeln!(s, "triangles     {}", self.triangles);
         let _ = writeln!(s, "vertices      {}", self.vertices);
         let _ = writeln!(s, "materials     {}", self.materials.len());
         for (name, size) in &self.materials {
             match size {
-                Some((w, h)) => { let _ = writeln!(s, "  {name}: base colour texture {w}x{h}"); }
-                None => { let _ = writeln!(s, "  {name}: no texture"); }
+                Some((w, h)) => {
+                    let _ = writeln!(s, "  {name}: base colour texture {w}x{h}");
+                }
+                None => {
+                    let _ = writeln!(s, "  {name}: no texture");
+                }
             }
         }
         let types: Vec<&str> = self
@@ -97,15 +107,26 @@ impl std::fmt::Display for Summary {
                 IlluminanceType::Scalar => "FLOAT SCALAR",
             })
             .collect();
-        let types = if types.is_empty() { "absent".to_string() } else { types.join(", ") };
+        let types = if types.is_empty() {
+            "absent".to_string()
+        } else {
+            types.join(", ")
+        };
         let _ = writeln!(s, "illuminance   {} ({types}), lux", self.attribute);
         for (name, c) in ["R", "G", "B"].iter().zip(&self.illuminance) {
-            let _ = writeln!(s, "  {name}: min {:.3}  median {:.3}  max {:.3}", c.min, c.median, c.max);
+            let _ = writeln!(
+                s,
+                "  {name}: min {:.3}  median {:.3}  max {:.3}",
+                c.min, c.median, c.max
+            );
         }
         let _ = writeln!(s, "surface area  {:.3} m²", self.surface_area);
         let [a, b, c] = self.bounds_min;
         let [d, e, g] = self.bounds_max;
-        let _ = writeln!(s, "bounds        [{a:.3}, {b:.3}, {c:.3}] .. [{d:.3}, {e:.3}, {g:.3}] m");
+        let _ = writeln!(
+            s,
+            "bounds        [{a:.3}, {b:.3}, {c:.3}] .. [{d:.3}, {e:.3}, {g:.3}] m"
+        );
         if self.warnings.is_empty() {
             let _ = writeln!(s, "warnings      none");
         } else {

@@ -9,10 +9,10 @@
 
 pub mod error;
 pub mod inspect;
-
+pub mod sample;
 pub mod scene;
 pub mod settings;
 
-pub use error::{ErrorKind, LoadError};
+pub use error::{ErrorKind, LoadError, SampleError};
 pub use scene::Scene;
 pub use settings::Settings;

@@ -9,7 +9,11 @@ use lumatlas::scene::{LoadOptions, MissingIlluminance};
 use lumatlas::Settings;
 
 #[derive(Parser)]
-#[command(name = "lumatlas", version, about = "Bake lighting-simulation glTF scenes into texture atlases")]
+#[command(
+    name = "lumatlas",
+    version,
+    about = "Bake lighting-simulation glTF scenes into texture atlases"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -33,6 +37,17 @@ enum Command {
         input: PathBuf,
         #[command(flatten)]
         input_args: InputArgs,
+    },
+    /// Write a deterministic lit sample scene as GLB.
+    Sample {
+        /// cornell, room or cabin.
+        name: String,
+        /// Output .glb file.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Target triangle count (cabin only; default 1,000,000).
+        #[arg(long)]
+        triangles: Option<usize>,
     },
 }
 
@@ -60,9 +75,27 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     missing_illuminance: input_args.missing_illuminance,
                 },
             };
-            let scene = lumatlas::scene::load(&input, &settings.input).map_err(|e| (e.kind(), e))?;
+            let scene =
+                lumatlas::scene::load(&input, &settings.input).map_err(|e| (e.kind(), e))?;
             println!("{}", input.display());
             println!("{}", lumatlas::inspect::summarize(&scene));
+            Ok(())
+        }
+        Command::Sample {
+            name,
+            output,
+            triangles,
+        } => {
+            let sample =
+                lumatlas::sample::SampleName::parse(&name, triangles).map_err(|e| (e.kind(), e))?;
+            let stats = lumatlas::sample::write(&sample, &output).map_err(|e| (e.kind(), e))?;
+            println!(
+                "{}: {} triangles, {} vertices, {} materials",
+                output.display(),
+                stats.triangles,
+                stats.vertices,
+                stats.materials
+            );
             Ok(())
         }
     }
@@ -72,7 +105,10 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     // A panic is a bug in lumatlas: report it in one line with its own exit code, never a trace.
     std::panic::set_hook(Box::new(|info| {
-        let location = info.location().map(|l| format!(" at {}:{}", l.file(), l.line())).unwrap_or_default();
+        let location = info
+            .location()
+            .map(|l| format!(" at {}:{}", l.file(), l.line()))
+            .unwrap_or_default();
         let payload = info
             .payload()
             .downcast_ref::<&str>()

@@ -184,14 +184,32 @@ impl Warnings {
     pub fn lines(&self) -> Vec<String> {
         let counts = [
             (self.degenerate_triangles, "degenerate triangles dropped"),
-            (self.non_finite_positions, "triangles with non-finite positions dropped"),
+            (
+                self.non_finite_positions,
+                "triangles with non-finite positions dropped",
+            ),
             (self.nan_illuminance, "NaN illuminance values set to 0"),
             (self.inf_illuminance, "infinite illuminance values set to 0"),
-            (self.negative_illuminance, "negative illuminance values set to 0"),
-            (self.computed_normals, "vertex normals computed (missing or invalid)"),
-            (self.non_triangle_primitives, "point/line primitives skipped"),
-            (self.missing_illuminance_zeroed, "primitives without illuminance read as 0"),
-            (self.missing_illuminance_skipped, "primitives without illuminance skipped"),
+            (
+                self.negative_illuminance,
+                "negative illuminance values set to 0",
+            ),
+            (
+                self.computed_normals,
+                "vertex normals computed (missing or invalid)",
+            ),
+            (
+                self.non_triangle_primitives,
+                "point/line primitives skipped",
+            ),
+            (
+                self.missing_illuminance_zeroed,
+                "primitives without illuminance read as 0",
+            ),
+            (
+                self.missing_illuminance_skipped,
+                "primitives without illuminance skipped",
+            ),
         ];
         let mut lines: Vec<String> = counts
             .iter()
@@ -199,7 +217,10 @@ impl Warnings {
             .map(|(n, what)| format!("{n} {what}"))
             .collect();
         if !self.ignored_extensions.is_empty() {
-            lines.push(format!("extensions ignored: {}", self.ignored_extensions.join(", ")));
+            lines.push(format!(
+                "extensions ignored: {}",
+                self.ignored_extensions.join(", ")
+            ));
         }
         lines
     }
@@ -249,7 +270,9 @@ impl Scene {
 
     /// Area of one triangle, m².
     pub fn triangle_area(&self, t: &Triangle) -> f64 {
-        let [a, b, c] = t.vertices.map(|v| self.vertices.position[v as usize].as_dvec3());
+        let [a, b, c] = t
+            .vertices
+            .map(|v| self.vertices.position[v as usize].as_dvec3());
         0.5 * (b - a).cross(c - a).length()
     }
 

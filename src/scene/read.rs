@@ -2,6 +2,7 @@
 //! files, `data:` URIs or buffer views. Flattens the node hierarchy into world-space triangles and
 //! establishes the guarantees listed in the [`crate::scene`] module documentation.
 
+use std::collections::hash_map::Entry;
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -83,9 +84,8 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
     };
     let mut cache: HashMap<usize, Vec<Option<SourcePrimitive>>> = HashMap::new();
     for (mesh, world) in &placements {
-        if !cache.contains_key(&mesh.index()) {
-            let read = reader.read_mesh(mesh)?;
-            cache.insert(mesh.index(), read);
+        if let Entry::Vacant(entry) = cache.entry(mesh.index()) {
+            entry.insert(reader.read_mesh(mesh)?);
         }
         for (primitive, source) in mesh.primitives().zip(&cache[&mesh.index()]) {
             if let Some(source) = source {
@@ -121,7 +121,11 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
     let mut bounds = Bounds::EMPTY;
     staging.world.iter().for_each(|p| bounds.include(*p));
     let origin = bounds.center();
-    vertices.position = staging.world.iter().map(|p| (*p - origin).as_vec3()).collect();
+    vertices.position = staging
+        .world
+        .iter()
+        .map(|p| (*p - origin).as_vec3())
+        .collect();
 
     let source = SourceSummary {
         meshes: document.meshes().len(),
@@ -172,17 +176,21 @@ fn node_transforms(path: &Path, bytes: &[u8], count: usize) -> Result<Vec<DMat4>
                 reason,
             };
             let matrix = if let Some(m) = numbers("matrix") {
-                let m: [f64; 16] = m.try_into().map_err(|_| invalid("matrix needs 16 numbers"))?;
+                let m: [f64; 16] = m
+                    .try_into()
+                    .map_err(|_| invalid("matrix needs 16 numbers"))?;
                 DMat4::from_cols_array(&m)
             } else {
                 let t = numbers("translation").unwrap_or(vec![0.0; 3]);
                 let r = numbers("rotation").unwrap_or(vec![0.0, 0.0, 0.0, 1.0]);
                 let s = numbers("scale").unwrap_or(vec![1.0; 3]);
                 if t.len() != 3 || r.len() != 4 || s.len() != 3 {
-                    return Err(invalid("translation, rotation or scale has the wrong length"));
+                    return Err(invalid(
+                        "translation, rotation or scale has the wrong length",
+                    ));
                 }
                 let q = DQuat::from_xyzw(r[0], r[1], r[2], r[3]);
-                if !(q.length() > 0.0) {
+                if q.length().is_nan() || q.length() <= 0.0 {
                     return Err(invalid("rotation quaternion has zero length"));
                 }
                 DMat4::from_scale_rotation_translation(
@@ -362,10 +370,11 @@ impl Reader<'_> {
             .get(&gltf::Semantic::Positions)
             .ok_or(PrimitiveProblem::NoPositions)?;
         expect_layout(&position_accessor, "POSITION", Dimensions::Vec3)?;
-        let positions: Vec<Vec3> = read_accessor::<[f32; 3]>(&position_accessor, self.buffers, "POSITION")?
-            .into_iter()
-            .map(Vec3::from)
-            .collect();
+        let positions: Vec<Vec3> =
+            read_accessor::<[f32; 3]>(&position_accessor, self.buffers, "POSITION")?
+                .into_iter()
+                .map(Vec3::from)
+                .collect();
         let count = positions.len();
         let check_count = |accessor: &gltf::Accessor, semantic: &str, found: usize| {
             if found == count {
@@ -396,7 +405,11 @@ impl Reader<'_> {
             _ => None,
         };
 
-        let uvs = match primitive.material().pbr_metallic_roughness().base_color_texture() {
+        let uvs = match primitive
+            .material()
+            .pbr_metallic_roughness()
+            .base_color_texture()
+        {
             Some(info) => {
                 let set = info.tex_coord();
                 let semantic = format!("TEXCOORD_{set}");
@@ -432,7 +445,10 @@ impl Reader<'_> {
         }))
     }
 
-    fn read_illuminance(&mut self, accessor: gltf::Accessor) -> Result<Vec<Vec3>, PrimitiveProblem> {
+    fn read_illuminance(
+        &mut self,
+        accessor: gltf::Accessor,
+    ) -> Result<Vec<Vec3>, PrimitiveProblem> {
         let kind = match (accessor.data_type(), accessor.dimensions()) {
             (DataType::F32, Dimensions::Vec3) => IlluminanceType::Vec3,
             (DataType::F32, Dimensions::Scalar) => IlluminanceType::Scalar,
@@ -515,16 +531,26 @@ impl Reader<'_> {
             } else if is_degenerate(a, b, c) {
                 self.warnings.degenerate_triangles += 1;
             } else {
-                kept.push(if det < 0.0 { [tri[0], tri[2], tri[1]] } else { tri });
+                kept.push(if det < 0.0 {
+                    [tri[0], tri[2], tri[1]]
+                } else {
+                    tri
+                });
             }
         }
 
         // Step 3 - normals: the file's, transformed, where valid; else area-weighted face normals.
         let mut normals: Vec<DVec3> = match (&source.normals, normal_matrix) {
-            (Some(n), Some(m)) => n.iter().map(|n| (m * n.as_dvec3()).normalize_or_zero()).collect(),
+            (Some(n), Some(m)) => n
+                .iter()
+                .map(|n| (m * n.as_dvec3()).normalize_or_zero())
+                .collect(),
             _ => vec![DVec3::ZERO; positions.len()],
         };
-        let invalid: Vec<bool> = normals.iter().map(|n| !(n.is_finite() && n.length() > 0.5)).collect();
+        let invalid: Vec<bool> = normals
+            .iter()
+            .map(|n| !(n.is_finite() && n.length() > 0.5))
+            .collect();
         if invalid.iter().any(|&b| b) {
             let mut sums = vec![DVec3::ZERO; positions.len()];
             for tri in &kept {
@@ -553,11 +579,15 @@ impl Reader<'_> {
                     if invalid[v] {
                         self.warnings.computed_normals += 1;
                     }
-                    staging.vertices.illuminance.push(
-                        source.illuminance.as_ref().map_or(Vec3::ZERO, |e| e[v]),
-                    );
+                    staging
+                        .vertices
+                        .illuminance
+                        .push(source.illuminance.as_ref().map_or(Vec3::ZERO, |e| e[v]));
                     let uv = source.uvs.as_ref().map_or(Vec2::ZERO, |t| t[v]);
-                    staging.vertices.uv.push(if uv.is_finite() { uv } else { Vec2::ZERO });
+                    staging
+                        .vertices
+                        .uv
+                        .push(if uv.is_finite() { uv } else { Vec2::ZERO });
                 }
                 out[k] = remap[v];
             }
@@ -573,15 +603,21 @@ impl Reader<'_> {
 /// sine of the largest angle is below 1e-10, or repeated vertices).
 fn is_degenerate(a: DVec3, b: DVec3, c: DVec3) -> bool {
     let twice_area = (b - a).cross(c - a).length();
-    let longest_sq = (b - a).length_squared().max((c - a).length_squared()).max((c - b).length_squared());
-    !(twice_area > 1e-10 * longest_sq)
+    let longest_sq = (b - a)
+        .length_squared()
+        .max((c - a).length_squared())
+        .max((c - b).length_squared());
+    twice_area.is_nan() || twice_area <= 1e-10 * longest_sq
 }
 
 /// Triangle list from a triangle mode and its indices (glTF 2.0, 3.7.2.1).
 pub(crate) fn triangulate(mode: Mode, indices: &[u32]) -> Vec<[u32; 3]> {
     let n = indices.len();
     match mode {
-        Mode::Triangles => indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+        Mode::Triangles => indices
+            .chunks_exact(3)
+            .map(|c| [c[0], c[1], c[2]])
+            .collect(),
         Mode::TriangleStrip => (0..n.saturating_sub(2))
             .map(|i| {
                 if i % 2 == 0 {
@@ -651,7 +687,8 @@ fn read_accessor<T: gltf::accessor::Item>(
     if accessor.count() == 0 || accessor.size() != element {
         return Err(out_of_bounds());
     }
-    let views = std::iter::once(accessor.view()).chain(accessor.sparse().map(|s| Some(s.values().view())));
+    let views =
+        std::iter::once(accessor.view()).chain(accessor.sparse().map(|s| Some(s.values().view())));
     for view in views.flatten() {
         if view.stride().is_some_and(|s| s < element) {
             return Err(out_of_bounds());
@@ -679,7 +716,11 @@ fn read_tex_coords(
     let layout_error = || PrimitiveProblem::AttributeLayout {
         accessor: accessor.index(),
         semantic: semantic.to_string(),
-        found: format!("{} {}", data_type_name(accessor.data_type()), dimensions_name(accessor.dimensions())),
+        found: format!(
+            "{} {}",
+            data_type_name(accessor.data_type()),
+            dimensions_name(accessor.dimensions())
+        ),
     };
     if accessor.dimensions() != Dimensions::Vec2 {
         return Err(layout_error());
@@ -689,19 +730,26 @@ fn read_tex_coords(
             .into_iter()
             .map(Vec2::from)
             .collect(),
-        DataType::U8 if accessor.normalized() => read_accessor::<[u8; 2]>(accessor, buffers, semantic)?
-            .into_iter()
-            .map(|[u, v]| Vec2::new(u as f32, v as f32) / 255.0)
-            .collect(),
-        DataType::U16 if accessor.normalized() => read_accessor::<[u16; 2]>(accessor, buffers, semantic)?
-            .into_iter()
-            .map(|[u, v]| Vec2::new(u as f32, v as f32) / 65535.0)
-            .collect(),
+        DataType::U8 if accessor.normalized() => {
+            read_accessor::<[u8; 2]>(accessor, buffers, semantic)?
+                .into_iter()
+                .map(|[u, v]| Vec2::new(u as f32, v as f32) / 255.0)
+                .collect()
+        }
+        DataType::U16 if accessor.normalized() => {
+            read_accessor::<[u16; 2]>(accessor, buffers, semantic)?
+                .into_iter()
+                .map(|[u, v]| Vec2::new(u as f32, v as f32) / 65535.0)
+                .collect()
+        }
         _ => return Err(layout_error()),
     })
 }
 
-fn read_indices(accessor: &gltf::Accessor, buffers: &[Vec<u8>]) -> Result<Vec<u32>, PrimitiveProblem> {
+fn read_indices(
+    accessor: &gltf::Accessor,
+    buffers: &[Vec<u8>],
+) -> Result<Vec<u32>, PrimitiveProblem> {
     let semantic = "indices";
     if accessor.dimensions() != Dimensions::Scalar {
         return Err(PrimitiveProblem::AccessorOutOfBounds {
@@ -710,8 +758,14 @@ fn read_indices(accessor: &gltf::Accessor, buffers: &[Vec<u8>]) -> Result<Vec<u3
         });
     }
     match accessor.data_type() {
-        DataType::U8 => Ok(read_accessor::<u8>(accessor, buffers, semantic)?.into_iter().map(u32::from).collect()),
-        DataType::U16 => Ok(read_accessor::<u16>(accessor, buffers, semantic)?.into_iter().map(u32::from).collect()),
+        DataType::U8 => Ok(read_accessor::<u8>(accessor, buffers, semantic)?
+            .into_iter()
+            .map(u32::from)
+            .collect()),
+        DataType::U16 => Ok(read_accessor::<u16>(accessor, buffers, semantic)?
+            .into_iter()
+            .map(u32::from)
+            .collect()),
         DataType::U32 => read_accessor::<u32>(accessor, buffers, semantic),
         other => Err(PrimitiveProblem::AttributeLayout {
             accessor: accessor.index(),
@@ -741,26 +795,35 @@ fn decode_texture(
     let (bytes, declared): (std::borrow::Cow<[u8]>, Option<String>) = match image.source() {
         gltf::image::Source::View { view, mime_type } => {
             let data = &buffers[view.buffer().index()];
-            let bytes = data.get(view.offset()..view.offset() + view.length()).ok_or_else(|| {
-                LoadError::BufferLength {
+            let bytes = data
+                .get(view.offset()..view.offset() + view.length())
+                .ok_or_else(|| LoadError::BufferLength {
                     path: path.to_path_buf(),
                     buffer: view.buffer().index(),
                     expected: view.offset() + view.length(),
                     actual: data.len(),
-                }
-            })?;
+                })?;
             (bytes.into(), Some(mime_type.to_string()))
         }
         gltf::image::Source::Uri { uri: u, mime_type } => {
-            let declared = mime_type.map(str::to_string).or(uri::data_uri_mime(u).map(str::to_string));
-            (uri::read(path, &format!("image {index}"), u)?.into(), declared)
+            let declared = mime_type
+                .map(str::to_string)
+                .or(uri::data_uri_mime(u).map(str::to_string));
+            (
+                uri::read(path, &format!("image {index}"), u)?.into(),
+                declared,
+            )
         }
     };
     // The bytes decide the format; a declared type only matters when it names neither.
     let format = match image::guess_format(&bytes) {
         Ok(f @ (image::ImageFormat::Png | image::ImageFormat::Jpeg)) => f,
         Ok(other) => return Err(type_error(format!("{other:?}"))),
-        Err(_) => return Err(type_error(declared.unwrap_or_else(|| "unknown".to_string()))),
+        Err(_) => {
+            return Err(type_error(
+                declared.unwrap_or_else(|| "unknown".to_string()),
+            ))
+        }
     };
     let decoded = image::load_from_memory_with_format(&bytes, format).map_err(|source| {
         LoadError::ImageDecode {
@@ -809,7 +872,6 @@ fn dimensions_name(d: Dimensions) -> &'static str {
     }
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -817,19 +879,31 @@ mod tests {
     #[test]
     fn strips_and_fans_follow_the_spec() {
         let idx = [0, 1, 2, 3, 4];
-        assert_eq!(triangulate(Mode::TriangleStrip, &idx), vec![[0, 1, 2], [1, 3, 2], [2, 3, 4]]);
-        assert_eq!(triangulate(Mode::TriangleFan, &idx), vec![[1, 2, 0], [2, 3, 0], [3, 4, 0]]);
+        assert_eq!(
+            triangulate(Mode::TriangleStrip, &idx),
+            vec![[0, 1, 2], [1, 3, 2], [2, 3, 4]]
+        );
+        assert_eq!(
+            triangulate(Mode::TriangleFan, &idx),
+            vec![[1, 2, 0], [2, 3, 0], [3, 4, 0]]
+        );
         assert_eq!(triangulate(Mode::Triangles, &idx), vec![[0, 1, 2]]);
     }
 
     #[test]
     fn illuminance_oddities_are_counted_and_zeroed() {
-        let mut v = vec![Vec3::new(f32::NAN, f32::INFINITY, -1.0), Vec3::new(1.0, 2.0, 3.0)];
+        let mut v = vec![
+            Vec3::new(f32::NAN, f32::INFINITY, -1.0),
+            Vec3::new(1.0, 2.0, 3.0),
+        ];
         let mut w = Warnings::default();
         sanitise_illuminance(&mut v, &mut w);
         assert_eq!(v[0], Vec3::ZERO);
         assert_eq!(v[1], Vec3::new(1.0, 2.0, 3.0));
-        assert_eq!((w.nan_illuminance, w.inf_illuminance, w.negative_illuminance), (1, 1, 1));
+        assert_eq!(
+            (w.nan_illuminance, w.inf_illuminance, w.negative_illuminance),
+            (1, 1, 1)
+        );
     }
 
     #[test]

@@ -39,7 +39,9 @@ pub fn read(input: &Path, what: &str, uri: &str) -> Result<Vec<u8>, LoadError> {
     let canonical = resolved.canonicalize().map_err(read_error)?;
     let base_canonical = base.canonicalize().map_err(read_error)?;
     if !canonical.starts_with(&base_canonical) {
-        return Err(refused("it leads outside the input's folder (through a link)"));
+        return Err(refused(
+            "it leads outside the input's folder (through a link)",
+        ));
     }
     std::fs::read(&canonical).map_err(read_error)
 }
@@ -54,7 +56,9 @@ fn relative_path(uri: &str) -> Result<PathBuf, &'static str> {
     if let Some(colon) = uri.find(':') {
         let scheme = &uri[..colon];
         if !scheme.is_empty()
-            && scheme.chars().all(|c| c.is_ascii_alphanumeric() || "+-.".contains(c))
+            && scheme
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || "+-.".contains(c))
             && !scheme.contains('/')
         {
             return Err(if scheme.len() == 1 {
@@ -141,19 +145,31 @@ mod tests {
     fn relative_paths_stay_inside() {
         assert_eq!(relative_path("a/b.bin").unwrap(), PathBuf::from("a/b.bin"));
         assert_eq!(relative_path("a/../b.bin").unwrap(), PathBuf::from("b.bin"));
-        assert_eq!(relative_path("my%20file.bin").unwrap(), PathBuf::from("my file.bin"));
+        assert_eq!(
+            relative_path("my%20file.bin").unwrap(),
+            PathBuf::from("my file.bin")
+        );
         assert!(relative_path("../b.bin").unwrap_err().contains(".."));
         assert!(relative_path("a/../../b.bin").unwrap_err().contains(".."));
-        assert!(relative_path("/etc/passwd").unwrap_err().contains("absolute"));
+        assert!(relative_path("/etc/passwd")
+            .unwrap_err()
+            .contains("absolute"));
         assert!(relative_path("C:/x.bin").unwrap_err().contains("absolute"));
-        assert!(relative_path("http://example.com/a.bin").unwrap_err().contains("network"));
-        assert!(relative_path("file:///etc/passwd").unwrap_err().contains("network"));
+        assert!(relative_path("http://example.com/a.bin")
+            .unwrap_err()
+            .contains("network"));
+        assert!(relative_path("file:///etc/passwd")
+            .unwrap_err()
+            .contains("network"));
         assert!(relative_path("%2e%2e/x").unwrap_err().contains(".."));
     }
 
     #[test]
     fn data_uris_decode() {
-        assert_eq!(decode_data_uri("application/octet-stream;base64,AAEC").unwrap(), [0, 1, 2]);
+        assert_eq!(
+            decode_data_uri("application/octet-stream;base64,AAEC").unwrap(),
+            [0, 1, 2]
+        );
         assert_eq!(decode_data_uri(",a%20b").unwrap(), b"a b");
         assert!(decode_data_uri("application/octet-stream;base64,@@").is_err());
         assert_eq!(data_uri_mime("data:image/png;base64,AA"), Some("image/png"));
