@@ -130,11 +130,24 @@ pub enum LoadError {
         image: usize,
         source: image::ImageError,
     },
+    #[error("{path}: image {image}: {reason}")]
+    ImageSource {
+        path: PathBuf,
+        image: usize,
+        reason: &'static str,
+    },
     #[error("{path}: image {image}: unsupported image type {found} (PNG and JPEG are supported)")]
     ImageType {
         path: PathBuf,
         image: usize,
         found: String,
+    },
+    #[error("{path}: {pointer} is {found}, but the file has {count} accessors")]
+    DanglingReference {
+        path: PathBuf,
+        pointer: String,
+        found: String,
+        count: usize,
     },
     #[error("{path}: node {node} has an invalid transform ({reason})")]
     NodeTransform {

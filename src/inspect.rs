@@ -2,7 +2,7 @@
 
 use std::fmt::Write as _;
 
-use crate::scene::{IlluminanceType, Scene};
+use crate::scene::{IlluminanceType, Scene, Warnings};
 
 /// Minimum, median and maximum of one channel.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -31,7 +31,7 @@ pub struct Summary {
     /// World bounds, m.
     pub bounds_min: [f64; 3],
     pub bounds_max: [f64; 3],
-    pub warnings: Vec<String>,
+    pub warnings: Warnings,
 }
 
 /// Computes the summary of a scene.
@@ -74,7 +74,7 @@ pub fn summarize(scene: &Scene) -> Summary {
         surface_area: scene.surface_area(),
         bounds_min: bounds.min.to_array(),
         bounds_max: bounds.max.to_array(),
-        warnings: scene.warnings.lines(),
+        warnings: scene.warnings.clone(),
     }
 }
 
@@ -127,13 +127,14 @@ impl std::fmt::Display for Summary {
             s,
             "bounds        [{a:.3}, {b:.3}, {c:.3}] .. [{d:.3}, {e:.3}, {g:.3}] m"
         );
-        if self.warnings.is_empty() {
-            let _ = writeln!(s, "warnings      none");
-        } else {
-            let _ = writeln!(s, "warnings      {}", self.warnings.len());
-            for w in &self.warnings {
-                let _ = writeln!(s, "  {w}");
-            }
+        let w = &self.warnings;
+        let _ = writeln!(
+            s,
+            "warnings      {} degenerate triangles, {} NaN, {} Inf, {} negative illuminance values",
+            w.degenerate_triangles, w.nan_illuminance, w.inf_illuminance, w.negative_illuminance
+        );
+        for line in w.lines() {
+            let _ = writeln!(s, "  {line}");
         }
         f.write_str(s.trim_end())
     }

@@ -61,8 +61,10 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
         path: path.to_path_buf(),
         source,
     };
+    let json = raw_json(path, &bytes)?;
+    check_position_references(path, &json)?;
     let gltf = gltf::Gltf::from_slice(&bytes).map_err(parse_error)?;
-    let transforms = node_transforms(path, &bytes, gltf.document.nodes().len())?;
+    let transforms = node_transforms(path, &json, gltf.document.nodes().len())?;
     let document = gltf.document;
     let buffers = load_buffers(path, &document, gltf.blob)?;
 
@@ -145,9 +147,9 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
     })
 }
 
-/// Node-local matrices, read from the JSON text in `f64`: `gltf-json` parses transforms as `f32`,
-/// which would move a node at 6·10⁶ m by up to 25 cm.
-fn node_transforms(path: &Path, bytes: &[u8], count: usize) -> Result<Vec<DMat4>, LoadError> {
+/// The document's JSON, parsed on its own: `gltf-json` reads node transforms as `f32` and
+/// indexes one array unchecked during validation, so a few things are read or checked here first.
+fn raw_json(path: &Path, bytes: &[u8]) -> Result<serde_json::Value, LoadError> {
     let parse_error = |source| LoadError::Parse {
         path: path.to_path_buf(),
         source,
@@ -160,8 +162,43 @@ fn node_transforms(path: &Path, bytes: &[u8], count: usize) -> Result<Vec<DMat4>
     } else {
         bytes.to_vec()
     };
-    let json: serde_json::Value = serde_json::from_slice(&json_bytes)
-        .map_err(|e| parse_error(gltf::Error::Deserialize(e)))?;
+    serde_json::from_slice(&json_bytes).map_err(|e| parse_error(gltf::Error::Deserialize(e)))
+}
+
+/// `gltf-json` 1.4 validates a primitive's POSITION accessor by indexing the accessor array
+/// without a bounds check (a panic on a dangling index); refuse such files before it runs.
+fn check_position_references(path: &Path, json: &serde_json::Value) -> Result<(), LoadError> {
+    let accessors = json
+        .get("accessors")
+        .and_then(|a| a.as_array())
+        .map_or(0, Vec::len);
+    let meshes = json.get("meshes").and_then(|m| m.as_array());
+    for (m, mesh) in meshes.into_iter().flatten().enumerate() {
+        let primitives = mesh.get("primitives").and_then(|p| p.as_array());
+        for (p, primitive) in primitives.into_iter().flatten().enumerate() {
+            let position = primitive.get("attributes").and_then(|a| a.get("POSITION"));
+            if let Some(index) = position {
+                if index.as_u64().is_none_or(|i| i as usize >= accessors) {
+                    return Err(LoadError::DanglingReference {
+                        path: path.to_path_buf(),
+                        pointer: format!("/meshes/{m}/primitives/{p}/attributes/POSITION"),
+                        found: index.to_string(),
+                        count: accessors,
+                    });
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Node-local matrices, read from the JSON text in `f64`: `gltf-json` parses transforms as `f32`,
+/// which would move a node at 6·10⁶ m by up to 25 cm.
+fn node_transforms(
+    path: &Path,
+    json: &serde_json::Value,
+    count: usize,
+) -> Result<Vec<DMat4>, LoadError> {
     let nodes = json.get("nodes").and_then(|n| n.as_array());
     (0..count)
         .map(|i| {
@@ -787,6 +824,20 @@ fn decode_texture(
         .expect("texture indices come from the validated document");
     let image = texture.source();
     let index = image.index();
+    // `Image::source` unwraps what validation does not check; check it first.
+    let declared = &document.as_json().images[index];
+    let reason = match (&declared.buffer_view, &declared.mime_type, &declared.uri) {
+        (Some(_), None, _) => Some("it has a bufferView but no mimeType"),
+        (None, _, None) => Some("it has neither a uri nor a bufferView"),
+        _ => None,
+    };
+    if let Some(reason) = reason {
+        return Err(LoadError::ImageSource {
+            path: path.to_path_buf(),
+            image: index,
+            reason,
+        });
+    }
     let type_error = |found: String| LoadError::ImageType {
         path: path.to_path_buf(),
         image: index,

@@ -1,0 +1,405 @@
+//! The glTF reader on the hand-made files in `tests/data` (their README gives every expected
+//! number) and on the files in `tests/bad`, each of which must fail with a given message.
+
+use std::path::{Path, PathBuf};
+
+use glam::{DVec3, Vec2, Vec3, Vec4};
+use lumatlas::scene::{load, IlluminanceType, LoadOptions, MissingIlluminance, Scene, Wrap};
+use lumatlas::ErrorKind;
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests")
+        .join(name)
+}
+
+fn read(name: &str) -> Scene {
+    load(&data(name), &LoadOptions::default()).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+fn world(scene: &Scene) -> Vec<DVec3> {
+    (0..scene.vertices.len() as u32)
+        .map(|v| scene.world_position(v))
+        .collect()
+}
+
+fn close(a: DVec3, b: DVec3, tolerance: f64) -> bool {
+    (a - b).abs().max_element() <= tolerance
+}
+
+/// The reference quad of tests/data/README.md, as loaded from any of its three forms.
+fn assert_reference_quad(scene: &Scene, scalar: bool) {
+    assert_eq!(scene.triangles.len(), 2);
+    assert_eq!(scene.vertices.len(), 4);
+    let expected = [
+        (
+            DVec3::new(0.0, 0.0, 0.0),
+            Vec3::new(100.0, 200.0, 300.0),
+            100.0,
+        ),
+        (DVec3::new(0.0, 0.0, 1.0), Vec3::new(10.0, 20.0, 30.0), 10.0),
+        (DVec3::new(1.0, 0.0, 1.0), Vec3::ZERO, 0.0),
+        (DVec3::new(1.0, 0.0, 0.0), Vec3::splat(1000.0), 1000.0),
+    ];
+    let positions = world(scene);
+    for (position, vec3, grey) in expected {
+        let v = positions
+            .iter()
+            .position(|p| close(*p, position, 1e-6))
+            .expect("vertex present");
+        let e = scene.vertices.illuminance[v];
+        assert_eq!(e, if scalar { Vec3::splat(grey) } else { vec3 });
+        assert!((scene.vertices.normal[v] - Vec3::Y).length() < 1e-6);
+    }
+    for t in &scene.triangles {
+        let [a, b, c] = t.vertices.map(|v| positions[v as usize]);
+        assert!(
+            (b - a).cross(c - a).y > 0.0,
+            "counter-clockwise seen from +Y"
+        );
+    }
+    assert!((scene.surface_area() - 1.0).abs() < 1e-9);
+}
+
+fn assert_checker_material(scene: &Scene) {
+    assert_eq!(scene.materials.len(), 1);
+    let m = &scene.materials[0];
+    assert_eq!(m.name.as_deref(), Some("Checker"));
+    assert_eq!(m.base_color_factor, Vec4::new(0.8, 0.8, 0.8, 1.0));
+    assert!(m.double_sided);
+    let t = m.base_color_texture.expect("textured");
+    assert_eq!(t.tex_coord, 0);
+    let texture = &scene.textures[t.texture.0 as usize];
+    assert_eq!(texture.image.dimensions(), (4, 4));
+    assert_eq!(texture.image.get_pixel(0, 0).0, [255, 0, 0, 255]);
+    assert_eq!(texture.image.get_pixel(1, 0).0, [0, 0, 255, 255]);
+    assert_eq!(
+        (texture.wrap_s, texture.wrap_t),
+        (Wrap::Repeat, Wrap::ClampToEdge)
+    );
+    let positions = world(scene);
+    let v = positions
+        .iter()
+        .position(|p| close(*p, DVec3::new(1.0, 0.0, 1.0), 1e-6))
+        .unwrap();
+    assert_eq!(scene.vertices.uv[v], Vec2::new(2.0, 2.0));
+}
+
+#[test]
+fn gltf_with_external_bin_and_png() {
+    let scene = read("data/quad_external.gltf");
+    assert_reference_quad(&scene, false);
+    assert_checker_material(&scene);
+    assert_eq!(scene.source.illuminance_types, vec![IlluminanceType::Vec3]);
+    assert_eq!(scene.warnings, Default::default());
+}
+
+#[test]
+fn glb_with_image_in_a_buffer_view() {
+    let scene = read("data/quad.glb");
+    assert_reference_quad(&scene, false);
+    assert_checker_material(&scene);
+}
+
+#[test]
+fn data_uris_scalar_illuminance_and_computed_normals() {
+    let scene = read("data/quad_datauri.gltf");
+    assert_reference_quad(&scene, true);
+    assert_eq!(
+        scene.source.illuminance_types,
+        vec![IlluminanceType::Scalar]
+    );
+    let m = &scene.materials[0];
+    assert_eq!(m.base_color_factor, Vec4::new(0.5, 0.25, 1.0, 1.0));
+    assert!(!m.double_sided);
+    assert!(m.base_color_texture.is_none());
+    assert!(
+        scene.textures.is_empty(),
+        "an image no material uses is not decoded"
+    );
+    assert_eq!(scene.warnings.computed_normals, 4);
+}
+
+#[test]
+fn nested_transforms_and_instancing() {
+    let scene = read("data/nested.gltf");
+    assert_eq!(scene.triangles.len(), 2);
+    assert_eq!(scene.source.mesh_instances, 2);
+    let positions = world(&scene);
+    let expected = [
+        [
+            DVec3::new(10.0, 0.0, 5.0),
+            DVec3::new(10.0, 2.0, 5.0),
+            DVec3::new(9.0, 0.0, 5.0),
+        ],
+        [
+            DVec3::new(0.0, -3.0, 0.0),
+            DVec3::new(1.0, -3.0, 0.0),
+            DVec3::new(0.0, -2.0, 0.0),
+        ],
+    ];
+    for want in expected {
+        let t = scene
+            .triangles
+            .iter()
+            .find(|t| close(positions[t.vertices[0] as usize], want[0], 1e-5))
+            .expect("instance present");
+        for k in 0..3 {
+            let v = t.vertices[k] as usize;
+            assert!(
+                close(positions[v], want[k], 1e-5),
+                "{:?} vs {:?}",
+                positions[v],
+                want[k]
+            );
+            assert!((scene.vertices.normal[v] - Vec3::Z).length() < 1e-6);
+            let e = [
+                Vec3::new(1.0, 2.0, 3.0),
+                Vec3::new(4.0, 5.0, 6.0),
+                Vec3::new(7.0, 8.0, 9.0),
+            ][k];
+            assert_eq!(scene.vertices.illuminance[v], e);
+        }
+    }
+}
+
+#[test]
+fn strips_fans_and_skipped_lines() {
+    let scene = read("data/strip_fan.gltf");
+    assert_eq!(scene.triangles.len(), 6);
+    assert_eq!(scene.warnings.non_triangle_primitives, 1);
+    let positions = world(&scene);
+    let mut illuminance: Vec<[u32; 3]> = scene
+        .triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.vertices.map(|v| positions[v as usize]);
+            assert!(
+                ((b - a).cross(c - a) - DVec3::Z).length() < 1e-9,
+                "faces +Z, area 0.5"
+            );
+            // Rotate so the smallest value leads: compares up to rotation, never reversed.
+            let mut e = t
+                .vertices
+                .map(|v| scene.vertices.illuminance[v as usize].x as u32);
+            let k = (0..3).min_by_key(|&k| e[k]).unwrap();
+            e.rotate_left(k);
+            e
+        })
+        .collect();
+    illuminance.sort();
+    assert_eq!(
+        illuminance,
+        vec![
+            [11, 12, 13],
+            [12, 14, 13],
+            [13, 14, 15],
+            [21, 22, 25],
+            [22, 23, 25],
+            [23, 24, 25]
+        ]
+    );
+}
+
+#[test]
+fn odd_values_are_counted_and_zeroed() {
+    let scene = read("data/odd_values.gltf");
+    assert_eq!(scene.triangles.len(), 2);
+    let w = &scene.warnings;
+    assert_eq!(
+        (
+            w.nan_illuminance,
+            w.inf_illuminance,
+            w.negative_illuminance,
+            w.degenerate_triangles
+        ),
+        (1, 1, 1, 1)
+    );
+    let positions = world(&scene);
+    let at = |p: DVec3| positions.iter().position(|q| close(*q, p, 1e-9)).unwrap();
+    let e = &scene.vertices.illuminance;
+    assert_eq!(e[at(DVec3::new(0.0, 0.0, 1.0))], Vec3::new(0.0, 20.0, 30.0));
+    assert_eq!(e[at(DVec3::new(1.0, 0.0, 1.0))], Vec3::ZERO);
+    assert_eq!(
+        e[at(DVec3::new(1.0, 0.0, 0.0))],
+        Vec3::new(1000.0, 1000.0, 0.0)
+    );
+    assert!(scene
+        .vertices
+        .normal
+        .iter()
+        .all(|n| (*n - Vec3::Y).length() < 1e-6));
+}
+
+#[test]
+fn far_from_origin_keeps_millimetres() {
+    let scene = read("data/far_origin.gltf");
+    let positions = world(&scene);
+    for want in [
+        DVec3::new(512345.125, 37.5, 6123456.25),
+        DVec3::new(512345.125, 37.5, 6123457.25),
+        DVec3::new(512346.125, 37.5, 6123457.25),
+        DVec3::new(512346.125, 37.5, 6123456.25),
+    ] {
+        assert!(
+            positions.iter().any(|p| close(*p, want, 1e-3)),
+            "{want:?} missing: {positions:?}"
+        );
+    }
+    // Local f32 coordinates are small: the origin sits at the centre of the bounds.
+    assert!(scene
+        .vertices
+        .position
+        .iter()
+        .all(|p| p.abs().max_element() <= 0.5 + 1e-6));
+}
+
+#[test]
+fn missing_illuminance_alternatives() {
+    let path = data("bad/missing_illum.gltf");
+    let zero = LoadOptions {
+        missing_illuminance: MissingIlluminance::Zero,
+        ..LoadOptions::default()
+    };
+    let scene = load(&path, &zero).unwrap();
+    assert_eq!(scene.warnings.missing_illuminance_zeroed, 1);
+    let skip = LoadOptions {
+        missing_illuminance: MissingIlluminance::Skip,
+        ..LoadOptions::default()
+    };
+    let skipped = load(&path, &skip).unwrap();
+    assert_eq!(skipped.warnings.missing_illuminance_skipped, 1);
+    assert!(skipped.triangles.len() < scene.triangles.len());
+}
+
+#[test]
+fn another_attribute_name() {
+    let options = LoadOptions {
+        attribute: "_IRRADIANCE".to_string(),
+        ..LoadOptions::default()
+    };
+    let error = load(&data("data/quad_external.gltf"), &options)
+        .unwrap_err()
+        .to_string();
+    assert!(error.contains("has no _IRRADIANCE attribute"), "{error}");
+}
+
+/// Each file in tests/bad and the words its one-line error must contain.
+const BAD: &[(&str, ErrorKind, &[&str])] = &[
+    (
+        "illum_vec2.gltf",
+        ErrorKind::InvalidInput,
+        &[
+            "mesh 0 \"Wall\" primitive 0",
+            "_ILLUMINANCE must be FLOAT VEC3 or FLOAT SCALAR, found FLOAT VEC2",
+        ],
+    ),
+    (
+        "illum_ubyte.gltf",
+        ErrorKind::InvalidInput,
+        &["found UNSIGNED_BYTE VEC3"],
+    ),
+    (
+        "missing_illum.gltf",
+        ErrorKind::InvalidInput,
+        &[
+            "mesh 0 \"Floor\" primitive 1",
+            "has no _ILLUMINANCE attribute",
+            "--missing-illuminance",
+        ],
+    ),
+    (
+        "uri_absolute.gltf",
+        ErrorKind::InvalidInput,
+        &["\"/etc/passwd\" refused", "absolute paths are not allowed"],
+    ),
+    (
+        "uri_dotdot.gltf",
+        ErrorKind::InvalidInput,
+        &["\"../secret.bin\" refused", "outside the input's folder"],
+    ),
+    (
+        "uri_http.gltf",
+        ErrorKind::InvalidInput,
+        &["\"http://example.com/a.bin\" refused", "no network"],
+    ),
+    (
+        "index_out_of_range.gltf",
+        ErrorKind::InvalidInput,
+        &["index 7 is out of range", "4 vertices"],
+    ),
+    (
+        "truncated.glb",
+        ErrorKind::InvalidInput,
+        &["not a valid glTF 2.0 file"],
+    ),
+    (
+        "buffer_short.gltf",
+        ErrorKind::InvalidInput,
+        &["buffer 0 holds 48 bytes but declares byteLength 200"],
+    ),
+    (
+        "accessor_overrun.gltf",
+        ErrorKind::InvalidInput,
+        &["accessor 0 (POSITION) lies outside its buffer data"],
+    ),
+    (
+        "not_json.gltf",
+        ErrorKind::InvalidInput,
+        &["not a valid glTF 2.0 file"],
+    ),
+    (
+        "empty.gltf",
+        ErrorKind::InvalidInput,
+        &["holds no triangles"],
+    ),
+    (
+        "dangling_position.gltf",
+        ErrorKind::InvalidInput,
+        &["/meshes/0/primitives/0/attributes/POSITION is 9, but the file has 3 accessors"],
+    ),
+    (
+        "image_view_no_mime.glb",
+        ErrorKind::InvalidInput,
+        &["image 0: it has a bufferView but no mimeType"],
+    ),
+];
+
+#[test]
+fn bad_files_fail_with_their_message() {
+    let listed: Vec<&str> = BAD.iter().map(|(name, ..)| *name).collect();
+    for entry in std::fs::read_dir(data("bad")).unwrap() {
+        let name = entry.unwrap().file_name().into_string().unwrap();
+        if name.ends_with(".gltf") || name.ends_with(".glb") {
+            assert!(
+                listed.contains(&name.as_str()),
+                "tests/bad/{name} has no expected message"
+            );
+        }
+    }
+    for (name, kind, words) in BAD {
+        let error = load(&data(&format!("bad/{name}")), &LoadOptions::default())
+            .err()
+            .unwrap_or_else(|| panic!("{name} loaded"));
+        let message = error.to_string();
+        assert!(!message.contains('\n'), "{name}: one line: {message}");
+        assert!(message.contains(name), "{name}: names the file: {message}");
+        for w in *words {
+            assert!(message.contains(w), "{name}: {message:?} lacks {w:?}");
+        }
+        assert_eq!(error.kind(), *kind, "{name}");
+    }
+}
+
+#[test]
+fn a_missing_input_is_the_callers_mistake() {
+    let error = load(
+        Path::new("/nonexistent/scene.gltf"),
+        &LoadOptions::default(),
+    )
+    .unwrap_err();
+    assert_eq!(error.kind(), ErrorKind::Caller);
+    assert!(error
+        .to_string()
+        .starts_with("cannot read /nonexistent/scene.gltf"));
+}
