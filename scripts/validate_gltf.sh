@@ -15,6 +15,13 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 PREFIX="$ROOT/.tools/node"
 PKG_JSON="$PREFIX/node_modules/gltf-validator/package.json"
 
+# Node.js comes from Debian's packages when the machine lacks it (CI runs as root).
+if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+  if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
+    echo "validate_gltf: installing nodejs and npm with apt-get" >&2
+    apt-get update -qq >&2 && apt-get install -y -qq nodejs npm >&2
+  fi
+fi
 for tool in node npm; do
   if ! command -v "$tool" >/dev/null 2>&1; then
     echo "validate_gltf: '$tool' not found on PATH (Node.js >= 18 is required)" >&2
