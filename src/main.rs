@@ -90,11 +90,12 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 lumatlas::sample::SampleName::parse(&name, triangles).map_err(|e| (e.kind(), e))?;
             let stats = lumatlas::sample::write(&sample, &output).map_err(|e| (e.kind(), e))?;
             println!(
-                "{}: {} triangles, {} vertices, {} materials",
+                "{}: {} triangles, {} vertices, {} materials, {} planar surfaces",
                 output.display(),
                 stats.triangles,
                 stats.vertices,
-                stats.materials
+                stats.materials,
+                stats.surfaces
             );
             Ok(())
         }

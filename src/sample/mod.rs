@@ -79,6 +79,8 @@ pub struct SampleStats {
     pub triangles: usize,
     pub vertices: usize,
     pub materials: usize,
+    /// Planar pieces the scene is built of (box faces, wall pieces, panels).
+    pub surfaces: usize,
     pub bytes: usize,
 }
 
@@ -211,6 +213,7 @@ fn build(blueprint: Blueprint) -> Result<(Vec<u8>, SampleStats), SampleError> {
         camera,
     } = blueprint;
     let surfaces = builder.surfaces;
+    let surface_count = surfaces.len();
     let internal = |what: &str| SampleError::Encode(what.to_string());
     let refine = refine.ok_or_else(|| internal("no refinement parameters"))?;
     let camera = camera.ok_or_else(|| internal("no camera"))?;
@@ -309,6 +312,7 @@ fn build(blueprint: Blueprint) -> Result<(Vec<u8>, SampleStats), SampleError> {
         triangles,
         vertices,
         materials: glb_materials.len(),
+        surfaces: surface_count,
         bytes: bytes.len(),
     };
     Ok((bytes, stats))
