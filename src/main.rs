@@ -1,11 +1,18 @@
 //! The `lumatlas` command line: turns arguments into `Settings` and calls the library.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::time::Instant;
 
 use clap::{Parser, Subcommand};
+use lumatlas::chart_texture::TextureSettings;
+use lumatlas::charts::ChartSettings;
+use lumatlas::compress::CompressSettings;
 use lumatlas::error::ErrorKind;
 use lumatlas::scene::{LoadOptions, MissingIlluminance};
+use lumatlas::settings::AtlasSettings;
+use lumatlas::shading::Quantity;
+use lumatlas::tonemap::{Operator, TonemapSettings, White};
 use lumatlas::Settings;
 
 #[derive(Parser)]
@@ -29,8 +36,130 @@ struct InputArgs {
     missing_illuminance: MissingIlluminance,
 }
 
+/// Options of the bake stages (defaults as in `Settings`).
+#[derive(clap::Args)]
+struct BakeArgs {
+    /// Stage 1: largest angle between a triangle's normal and its chart's direction, degrees.
+    #[arg(long, default_value_t = lumatlas::charts::DEFAULT_NORMAL_ANGLE_DEG)]
+    normal_angle: f64,
+    /// Stage 2: texel size, metres (never coarser than the base colour texture on a chart).
+    #[arg(long, default_value_t = lumatlas::chart_texture::DEFAULT_TEXEL_M)]
+    texel: f64,
+    /// Stage 2: stratified samples per texel.
+    #[arg(long, default_value_t = lumatlas::chart_texture::DEFAULT_JITTER)]
+    jitter: u32,
+    /// Stage 2: what the textures hold.
+    #[arg(long, value_enum, default_value_t = Quantity::Luminance)]
+    quantity: Quantity,
+    /// Tone-mapping operator.
+    #[arg(long, value_enum, default_value_t = Operator::Linear)]
+    tonemap: Operator,
+    /// White point in the quantity's units (cd/m² or lux), or "auto" (99th percentile over area).
+    #[arg(long, default_value = "auto", value_parser = parse_white)]
+    white: White,
+    /// Stage 3: largest deviation from a 2×2 block mean that still allows halving, levels of 255.
+    #[arg(long, default_value_t = lumatlas::compress::DEFAULT_THRESHOLD)]
+    threshold: f32,
+    /// Stage 3: smallest chart texture side, texels.
+    #[arg(long, default_value_t = lumatlas::compress::DEFAULT_MIN_SIZE)]
+    min_size: u32,
+    /// Number of atlases.
+    #[arg(long, default_value_t = lumatlas::settings::DEFAULT_ATLASES)]
+    atlases: u32,
+    /// Largest atlas side, texels (a power of two).
+    #[arg(long, default_value_t = lumatlas::settings::DEFAULT_ATLAS_SIZE)]
+    atlas_size: u32,
+}
+
+fn parse_white(s: &str) -> Result<White, String> {
+    if s == "auto" {
+        return Ok(White::Auto);
+    }
+    match s.parse::<f32>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(White::Value(v)),
+        _ => Err(format!("\"{s}\" is neither \"auto\" nor a positive number")),
+    }
+}
+
+fn check_range(what: &str, ok: bool, message: &str) -> Result<(), Failure> {
+    if ok {
+        Ok(())
+    } else {
+        Err(Failure {
+            kind: ErrorKind::Caller,
+            message: format!("{what} {message}"),
+        })
+    }
+}
+
+impl BakeArgs {
+    fn settings(&self, input: LoadOptions) -> Result<Settings, Failure> {
+        check_range(
+            "--normal-angle",
+            self.normal_angle > 0.0 && self.normal_angle < 90.0,
+            "must be between 0 and 90 degrees",
+        )?;
+        check_range(
+            "--texel",
+            self.texel > 0.0 && self.texel.is_finite(),
+            "must be a positive number of metres",
+        )?;
+        check_range(
+            "--jitter",
+            (1..=256).contains(&self.jitter),
+            "must be 1 to 256",
+        )?;
+        check_range("--threshold", self.threshold > 0.0, "must be positive")?;
+        check_range("--min-size", self.min_size >= 1, "must be at least 1")?;
+        check_range("--atlases", self.atlases >= 1, "must be at least 1")?;
+        check_range(
+            "--atlas-size",
+            self.atlas_size.is_power_of_two() && (16..=16384).contains(&self.atlas_size),
+            "must be a power of two from 16 to 16384",
+        )?;
+        Ok(Settings {
+            input,
+            charts: ChartSettings {
+                normal_angle_deg: self.normal_angle,
+            },
+            tonemap: TonemapSettings {
+                operator: self.tonemap,
+                white: self.white,
+            },
+            texture: TextureSettings {
+                texel_m: self.texel,
+                jitter: self.jitter,
+                quantity: self.quantity,
+            },
+            compress: CompressSettings {
+                threshold: self.threshold,
+                min_size: self.min_size,
+            },
+            atlas: AtlasSettings {
+                atlases: self.atlases,
+                atlas_size: self.atlas_size,
+            },
+        })
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
+    /// Bake a scene: charts, chart textures, compression (later: atlases and output scenes).
+    Bake {
+        /// Input .gltf or .glb file.
+        input: PathBuf,
+        /// Output folder (created if missing); receives report.json.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Print a line per stage.
+        #[arg(short, long)]
+        verbose: bool,
+        #[command(flatten)]
+        input_args: InputArgs,
+        #[command(flatten)]
+        bake_args: BakeArgs,
+    },
     /// Print what a scene holds: counts, materials, illuminance statistics, bounds, warnings.
     Inspect {
         /// Input .gltf or .glb file.
@@ -66,14 +195,65 @@ impl<E: std::fmt::Display> From<(ErrorKind, E)> for Failure {
     }
 }
 
+impl InputArgs {
+    fn options(&self) -> LoadOptions {
+        LoadOptions {
+            attribute: self.attribute.clone(),
+            missing_illuminance: self.missing_illuminance,
+        }
+    }
+}
+
+fn bake(input: &Path, output: &Path, verbose: bool, settings: &Settings) -> Result<(), Failure> {
+    let caller = |what: &str, e: std::io::Error| Failure {
+        kind: ErrorKind::Caller,
+        message: format!(
+            "cannot write {}: {e}",
+            Path::new(output).join(what).display()
+        ),
+    };
+    std::fs::create_dir_all(output).map_err(|e| caller("", e))?;
+    let log = |line: &str| {
+        if verbose {
+            eprintln!("{line}");
+        }
+    };
+    let start = Instant::now();
+    let scene = lumatlas::scene::load(input, &settings.input).map_err(|e| (e.kind(), e))?;
+    let load_s = start.elapsed().as_secs_f64();
+    log(&format!(
+        "load: {} triangles, {} vertices, {} materials ({load_s:.2} s)",
+        scene.triangles.len(),
+        scene.vertices.len(),
+        scene.materials.len()
+    ));
+    for warning in scene.warnings.lines() {
+        eprintln!("lumatlas: warning: {warning}");
+    }
+    let baked = lumatlas::bake(&scene, settings, &log);
+    let timings = [("load".to_string(), load_s)].into_iter().collect();
+    let report = lumatlas::report::build(input, &scene, &baked, timings);
+    lumatlas::report::write(output, &report).map_err(|e| caller("report.json", e))?;
+    log(&format!("report: {}", output.join("report.json").display()));
+    Ok(())
+}
+
 fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
+        Command::Bake {
+            input,
+            output,
+            verbose,
+            input_args,
+            bake_args,
+        } => {
+            let settings = bake_args.settings(input_args.options())?;
+            bake(&input, &output, verbose, &settings)
+        }
         Command::Inspect { input, input_args } => {
             let settings = Settings {
-                input: LoadOptions {
-                    attribute: input_args.attribute,
-                    missing_illuminance: input_args.missing_illuminance,
-                },
+                input: input_args.options(),
+                ..Settings::default()
             };
             let scene =
                 lumatlas::scene::load(&input, &settings.input).map_err(|e| (e.kind(), e))?;

@@ -1,11 +1,48 @@
 //! One `Settings` for the whole pipeline, a sub-struct per stage. `main` fills it from the
 //! command line; every stage reads only its own part. Each field documents its unit and default.
 
+use crate::chart_texture::TextureSettings;
+use crate::charts::ChartSettings;
+use crate::compress::CompressSettings;
 use crate::scene::LoadOptions;
+use crate::tonemap::TonemapSettings;
+
+/// Default of [`AtlasSettings::atlases`].
+pub const DEFAULT_ATLASES: u32 = 16;
+/// Default of [`AtlasSettings::atlas_size`].
+pub const DEFAULT_ATLAS_SIZE: u32 = 2048;
+
+/// The atlas budget. Stage 2 already needs it: its resolution caps are relative to it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct AtlasSettings {
+    /// Number of atlases N. Default: 16.
+    pub atlases: u32,
+    /// Largest atlas side, texels (a power of two). Default: 2048.
+    pub atlas_size: u32,
+}
+
+impl Default for AtlasSettings {
+    fn default() -> Self {
+        AtlasSettings {
+            atlases: DEFAULT_ATLASES,
+            atlas_size: DEFAULT_ATLAS_SIZE,
+        }
+    }
+}
 
 /// All options of a run.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Settings {
     /// Reading the input scene.
     pub input: LoadOptions,
+    /// Stage 1.
+    pub charts: ChartSettings,
+    /// The global tone map, computed before stage 2.
+    pub tonemap: TonemapSettings,
+    /// Stage 2.
+    pub texture: TextureSettings,
+    /// Stage 3.
+    pub compress: CompressSettings,
+    /// Stages 4–5 (and the stage-2 caps).
+    pub atlas: AtlasSettings,
 }

@@ -1,0 +1,323 @@
+//! Stage 2 — chart textures: per chart, a texture at a physical resolution holding the
+//! tone-mapped quantity, each texel the average over stratified samples of the exact quantity.
+//!
+//! # Resolution
+//! A chart's texel is `--texel` metres, or finer where its base colour texture is denser (so
+//! baked textures don't blur): the area-weighted mean texture density of its triangles, from the
+//! texture's size and each triangle's UV-to-surface scale. Two caps keep the work bounded when
+//! that asks for absurd resolutions (a texture repeated ten times per metre):
+//! 1. no chart beyond one atlas: at most `atlas_size²` texels;
+//! 2. the scene's stage-2 texels at most [`BUDGET_MULTIPLE`] times the total atlas budget
+//!    (`atlases × atlas_size²`): the finest charts are coarsened to a common floor texel size,
+//!    found by bisection, until the sum fits. Stage 4 would scale them down anyway.
+//!
+//! # Pixel contract
+//! Texel (x, y), stored at `y · width + x`, covers plane coordinates
+//! `[x·t, (x+1)·t) × [y·t, (y+1)·t)` from the chart rectangle's corner; its samples sit at
+//! stratified positions inside that square ([`sample_offsets`]). Values are display values:
+//! sRGB-encoded, 0–255 per channel, not rounded. A texel no triangle covers is marked uncovered;
+//! a partly covered texel averages its covered samples only.
+
+use glam::{DVec2, Vec3};
+
+use crate::charts::{self, Chart};
+use crate::scene::Scene;
+use crate::shading::{quantity, Quantity};
+use crate::tonemap::ToneMap;
+
+/// Default of [`TextureSettings::texel_m`].
+pub const DEFAULT_TEXEL_M: f64 = 0.01;
+/// Default of [`TextureSettings::jitter`].
+pub const DEFAULT_JITTER: u32 = 4;
+/// Stage-2 texels may total this many times the atlas budget.
+pub const BUDGET_MULTIPLE: f64 = 4.0;
+
+/// Options of stage 2.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TextureSettings {
+    /// Texel size, metres. Default: 0.01.
+    pub texel_m: f64,
+    /// Stratified samples per texel. Default: 4.
+    pub jitter: u32,
+    /// Default: luminance.
+    pub quantity: Quantity,
+}
+
+impl Default for TextureSettings {
+    fn default() -> Self {
+        TextureSettings {
+            texel_m: DEFAULT_TEXEL_M,
+            jitter: DEFAULT_JITTER,
+            quantity: Quantity::Luminance,
+        }
+    }
+}
+
+/// A chart's stage-2 resolution.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Resolution {
+    /// Metres per texel.
+    pub texel_m: f64,
+    pub width: u32,
+    pub height: u32,
+}
+
+impl Resolution {
+    fn of(chart: &Chart, texel_m: f64) -> Resolution {
+        let size = chart.rect.size();
+        let side = |len: f64| ((len / texel_m).ceil() as u32).max(1);
+        Resolution {
+            texel_m,
+            width: side(size.x),
+            height: side(size.y),
+        }
+    }
+
+    pub fn texels(&self) -> u64 {
+        self.width as u64 * self.height as u64
+    }
+}
+
+/// When the resolution caps applied.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct CapReport {
+    /// Charts coarsened to fit one atlas.
+    pub charts_over_one_atlas: usize,
+    /// The scene's stage-2 texel limit (BUDGET_MULTIPLE × atlas budget).
+    pub scene_limit_texels: u64,
+    /// The floor texel size the scene limit imposed, metres (absent when it did not apply).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub floor_texel_m: Option<f64>,
+    /// Charts coarsened by that floor.
+    pub charts_floored: usize,
+}
+
+/// Stage-2 resolutions for all charts, and how the caps applied.
+pub fn resolutions(
+    scene: &Scene,
+    charts: &[Chart],
+    settings: &TextureSettings,
+    atlas_size: u32,
+    atlases: u32,
+) -> (Vec<Resolution>, CapReport) {
+    let atlas_texels = atlas_size as f64 * atlas_size as f64;
+    let mut over_one_atlas = 0;
+    let wanted: Vec<f64> = charts
+        .iter()
+        .map(|chart| {
+            let mut t = settings
+                .texel_m
+                .min(texture_texel(scene, chart).unwrap_or(f64::INFINITY));
+            // Cap 1: at most one atlas of texels (the +1 texel per side covers the rounding up).
+            let size = chart.rect.size();
+            let fits = |t: f64| ((size.x / t).ceil() + 0.0) * (size.y / t).ceil() <= atlas_texels;
+            if !fits(t) {
+                over_one_atlas += 1;
+                let mut lo = t;
+                let mut hi = t.max(((size.x + size.y) / atlas_size as f64).max(t) * 2.0);
+                while !fits(hi) {
+                    hi *= 2.0;
+                }
+                for _ in 0..60 {
+                    let mid = 0.5 * (lo + hi);
+                    if fits(mid) {
+                        hi = mid;
+                    } else {
+                        lo = mid;
+                    }
+                }
+                t = hi;
+            }
+            t
+        })
+        .collect();
+
+    // Cap 2: the scene total, by raising a common floor under the finest charts.
+    let limit = (BUDGET_MULTIPLE * atlas_texels * atlases as f64) as u64;
+    let total = |floor: f64| -> u64 {
+        charts
+            .iter()
+            .zip(&wanted)
+            .map(|(c, &t)| Resolution::of(c, t.max(floor)).texels())
+            .sum()
+    };
+    let mut floor = None;
+    if total(0.0) > limit {
+        let mut lo = wanted.iter().copied().fold(f64::INFINITY, f64::min);
+        let mut hi = lo;
+        while total(hi) > limit {
+            hi *= 2.0;
+        }
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if total(mid) > limit {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        floor = Some(hi);
+    }
+    let f = floor.unwrap_or(0.0);
+    let resolutions: Vec<Resolution> = charts
+        .iter()
+        .zip(&wanted)
+        .map(|(c, &t)| Resolution::of(c, t.max(f)))
+        .collect();
+    let report = CapReport {
+        charts_over_one_atlas: over_one_atlas,
+        scene_limit_texels: limit,
+        floor_texel_m: floor,
+        charts_floored: wanted.iter().filter(|&&t| t < f).count(),
+    };
+    (resolutions, report)
+}
+
+/// Metres per texel of the chart's base colour texture: the inverse of the area-weighted mean
+/// texels per metre over its triangles; `None` for an untextured material.
+fn texture_texel(scene: &Scene, chart: &Chart) -> Option<f64> {
+    let material = &scene.materials[chart.material.0 as usize];
+    let texture = &scene.textures[material.base_color_texture?.texture.0 as usize];
+    let (w, h) = texture.image.dimensions();
+    let (mut weighted, mut area) = (0.0, 0.0);
+    for &t in &chart.triangles {
+        let tri = &scene.triangles[t as usize];
+        let [a, b, c] = tri
+            .vertices
+            .map(|v| scene.vertices.uv[v as usize].as_dvec2());
+        let uv_texels = 0.5 * (b - a).perp_dot(c - a).abs() * w as f64 * h as f64;
+        let surface = scene.triangle_area(tri);
+        weighted += surface * (uv_texels / surface).sqrt();
+        area += surface;
+    }
+    (weighted > 0.0).then(|| area / weighted)
+}
+
+/// A rendered chart texture (see the module's pixel contract).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ChartTexture {
+    pub width: u32,
+    pub height: u32,
+    /// Display values, sRGB-encoded 0–255; uncovered texels hold zero.
+    pub texels: Vec<Vec3>,
+    pub covered: Vec<bool>,
+}
+
+/// `n` stratified sample offsets inside the unit square: a Hammersley set, one per column
+/// stratum and in van der Corput order across rows.
+pub fn sample_offsets(n: u32) -> Vec<DVec2> {
+    (0..n)
+        .map(|k| {
+            let x = (k as f64 + 0.5) / n as f64;
+            let y = (k.reverse_bits() as f64 / 4_294_967_296.0 + 0.5 / n as f64).fract();
+            DVec2::new(x, y)
+        })
+        .collect()
+}
+
+/// Renders one chart's texture.
+pub fn render(
+    scene: &Scene,
+    chart: &Chart,
+    resolution: &Resolution,
+    tonemap: &ToneMap,
+    settings: &TextureSettings,
+) -> ChartTexture {
+    let (w, h) = (resolution.width as usize, resolution.height as usize);
+    let mut sum = vec![Vec3::ZERO; w * h];
+    let mut count = vec![0u32; w * h];
+    let offsets = sample_offsets(settings.jitter.max(1));
+    let scale = 1.0 / resolution.texel_m;
+    for (&t, corners) in chart.triangles.iter().zip(charts::projected(scene, chart)) {
+        let p = corners.map(|c| (c - chart.rect.min) * scale);
+        rasterise(&p, w, h, &offsets, |texel, b| {
+            sum[texel] += quantity(scene, t, b, settings.quantity);
+            count[texel] += 1;
+        });
+    }
+    let texels = sum
+        .iter()
+        .zip(&count)
+        .map(|(s, &n)| {
+            if n > 0 {
+                tonemap.display(*s / n as f32)
+            } else {
+                Vec3::ZERO
+            }
+        })
+        .collect();
+    ChartTexture {
+        width: resolution.width,
+        height: resolution.height,
+        texels,
+        covered: count.iter().map(|&n| n > 0).collect(),
+    }
+}
+
+/// Calls `hit(texel index, barycentrics)` for every sample (texel corner + offset, in texel
+/// units) inside the triangle `p`. Samples on an edge count as inside (both neighbours then
+/// average the same continuous value there).
+pub fn rasterise(
+    p: &[DVec2; 3],
+    w: usize,
+    h: usize,
+    offsets: &[DVec2],
+    mut hit: impl FnMut(usize, Vec3),
+) {
+    let area = (p[1] - p[0]).perp_dot(p[2] - p[0]);
+    if area == 0.0 {
+        return;
+    }
+    let lo = p[0].min(p[1]).min(p[2]);
+    let hi = p[0].max(p[1]).max(p[2]);
+    let x0 = (lo.x.floor().max(0.0)) as usize;
+    let y0 = (lo.y.floor().max(0.0)) as usize;
+    let x1 = (hi.x.ceil() as usize).min(w);
+    let y1 = (hi.y.ceil() as usize).min(h);
+    let eps = -1e-9 * area.abs();
+    for y in y0..y1 {
+        for x in x0..x1 {
+            for o in offsets {
+                let s = DVec2::new(x as f64 + o.x, y as f64 + o.y);
+                let b0 = (p[1] - s).perp_dot(p[2] - s) / area;
+                let b1 = (p[2] - s).perp_dot(p[0] - s) / area;
+                let b2 = 1.0 - b0 - b1;
+                if b0 * area.abs() >= eps && b1 * area.abs() >= eps && b2 * area.abs() >= eps {
+                    hit(y * w + x, Vec3::new(b0 as f32, b1 as f32, b2 as f32));
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hammersley_offsets_are_stratified() {
+        let o = sample_offsets(4);
+        let xs: Vec<f64> = o.iter().map(|p| p.x).collect();
+        assert_eq!(xs, vec![0.125, 0.375, 0.625, 0.875]);
+        let mut ys: Vec<f64> = o.iter().map(|p| p.y).collect();
+        ys.sort_by(f64::total_cmp);
+        assert_eq!(ys, vec![0.125, 0.375, 0.625, 0.875]);
+    }
+
+    #[test]
+    fn rasterise_covers_a_half_square_by_half() {
+        // The triangle (0,0) (4,0) (0,4) covers half of a 4×4 texel square.
+        let p = [DVec2::ZERO, DVec2::new(4.0, 0.0), DVec2::new(0.0, 4.0)];
+        let offsets = sample_offsets(16);
+        let mut hits = 0;
+        let mut max_b = 0.0f32;
+        rasterise(&p, 4, 4, &offsets, |_, b| {
+            hits += 1;
+            assert!((b.x + b.y + b.z - 1.0).abs() < 1e-6);
+            max_b = max_b.max(b.y);
+        });
+        let fraction = hits as f64 / (16.0 * 16.0);
+        assert!((fraction - 0.5).abs() < 0.05, "{fraction}");
+        assert!(max_b > 0.8);
+    }
+}

@@ -1,0 +1,586 @@
+//! Stage 1 — charts: connected triangles of one material whose normals lie within an angle of the
+//! chart's direction, each projected orthogonally onto the plane perpendicular to it.
+//!
+//! Step 1 welds vertices by position (simulation output is often unwelded), with a tolerance of
+//! [`WELD_TOLERANCE`] times the scene's diagonal. Step 2 finds the triangles across each welded
+//! edge. Step 3 grows charts from seeds, largest remaining triangle first, admitting a neighbour
+//! whose normal is within the angle of the running area-weighted mean normal. Step 4 checks each
+//! grown chart against its final direction and against folds (two triangles whose projections
+//! overlap, as in a spiral staircase); offending triangles are removed, the chart keeps the
+//! connected part around its seed, and what it lost seeds later charts. Step 5 picks, within the
+//! plane, the axes of the smallest bounding rectangle (rotating calipers on the convex hull), which
+//! packs better than arbitrary axes.
+//!
+//! Guarantees: every triangle belongs to exactly one chart; every member's normal is within the
+//! angle of its chart's direction; no two members' projections overlap; a chart's plane
+//! coordinates are linear in position ([`Projection::plane`]), so any re-triangulation inside a
+//! chart maps exactly.
+
+use std::collections::HashMap;
+
+use glam::{DVec2, DVec3};
+use rayon::prelude::*;
+
+use crate::scene::{MaterialId, Scene};
+
+/// Vertices closer than this times the scene's bounding-box diagonal are welded.
+pub const WELD_TOLERANCE: f64 = 1e-6;
+/// Default of [`ChartSettings::normal_angle_deg`].
+pub const DEFAULT_NORMAL_ANGLE_DEG: f64 = 45.0;
+
+/// Options of stage 1.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ChartSettings {
+    /// Largest angle between a member's normal and its chart's direction, degrees. Default: 45.
+    pub normal_angle_deg: f64,
+}
+
+impl Default for ChartSettings {
+    fn default() -> Self {
+        ChartSettings {
+            normal_angle_deg: DEFAULT_NORMAL_ANGLE_DEG,
+        }
+    }
+}
+
+/// Index into the chart list.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct ChartId(pub u32);
+
+/// An orthogonal projection onto a plane: `plane(p) = ((p − origin)·u, (p − origin)·v)`, metres.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Projection {
+    /// A point of the plane, in scene-local coordinates.
+    pub origin: DVec3,
+    /// Unit axes of the plane; `u × v = normal`.
+    pub u: DVec3,
+    pub v: DVec3,
+    /// The chart's direction (unit).
+    pub normal: DVec3,
+}
+
+impl Projection {
+    pub fn plane(&self, p: DVec3) -> DVec2 {
+        let d = p - self.origin;
+        DVec2::new(d.dot(self.u), d.dot(self.v))
+    }
+}
+
+/// An axis-aligned rectangle in a chart's plane, metres.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rect {
+    pub min: DVec2,
+    pub max: DVec2,
+}
+
+impl Rect {
+    pub fn size(&self) -> DVec2 {
+        self.max - self.min
+    }
+}
+
+/// One chart.
+#[derive(Clone, Debug)]
+pub struct Chart {
+    pub id: ChartId,
+    pub material: MaterialId,
+    /// Scene triangle indices.
+    pub triangles: Vec<u32>,
+    pub projection: Projection,
+    /// Bounding rectangle of the projected triangles; its `min` is at the plane origin.
+    pub rect: Rect,
+    /// Surface area of the members, m².
+    pub area: f64,
+}
+
+/// Stage 1: all charts of a scene.
+pub fn build(scene: &Scene, settings: &ChartSettings) -> Vec<Chart> {
+    let geometry = Geometry::new(scene);
+    let welded = weld(scene);
+    let adjacency = Adjacency::new(scene, &welded);
+    let cos_limit = settings.normal_angle_deg.to_radians().cos();
+
+    // Step 3 - grow from seeds, largest triangle first; triangles a chart gives up seed later.
+    let mut order: Vec<u32> = (0..scene.triangles.len() as u32).collect();
+    order.par_sort_by(|&a, &b| {
+        geometry.area[b as usize]
+            .total_cmp(&geometry.area[a as usize])
+            .then(a.cmp(&b))
+    });
+    let mut owner = vec![UNASSIGNED; scene.triangles.len()];
+    let mut members_of: Vec<Vec<u32>> = Vec::new();
+    loop {
+        let mut grew = false;
+        for &seed in &order {
+            if owner[seed as usize] != UNASSIGNED {
+                continue;
+            }
+            let id = members_of.len() as u32;
+            let members = grow(
+                scene, &geometry, &adjacency, &mut owner, seed, id, cos_limit,
+            );
+            members_of.push(members);
+            grew = true;
+        }
+        if !grew {
+            break;
+        }
+    }
+
+    // Step 5 - planes and rectangles.
+    members_of
+        .into_par_iter()
+        .enumerate()
+        .map(|(i, triangles)| {
+            let (projection, rect) = fit_plane(scene, &geometry, &triangles);
+            Chart {
+                id: ChartId(i as u32),
+                material: scene.triangles[triangles[0] as usize].material,
+                area: triangles.iter().map(|&t| geometry.area[t as usize]).sum(),
+                triangles,
+                projection,
+                rect,
+            }
+        })
+        .collect()
+}
+
+const UNASSIGNED: u32 = u32::MAX;
+/// Marks triangles a chart is still deciding about.
+const PENDING: u32 = u32::MAX - 1;
+
+/// Per-triangle unit normal and area, in `f64`.
+struct Geometry {
+    normal: Vec<DVec3>,
+    area: Vec<f64>,
+}
+
+impl Geometry {
+    fn new(scene: &Scene) -> Geometry {
+        let (normal, area) = scene
+            .triangles
+            .par_iter()
+            .map(|t| {
+                let [a, b, c] = t
+                    .vertices
+                    .map(|v| scene.vertices.position[v as usize].as_dvec3());
+                let cross = (b - a).cross(c - a);
+                let length = cross.length();
+                (cross / length, 0.5 * length)
+            })
+            .unzip();
+        Geometry { normal, area }
+    }
+}
+
+/// Step 1 - a representative vertex per vertex: the first of those within the tolerance.
+fn weld(scene: &Scene) -> Vec<u32> {
+    let bounds = scene.world_bounds();
+    let tolerance = (bounds.size().length() * WELD_TOLERANCE).max(f64::MIN_POSITIVE);
+    let cell = 2.0 * tolerance;
+    let key = |p: DVec3| {
+        let q = (p / cell).floor();
+        (q.x as i64, q.y as i64, q.z as i64)
+    };
+    let positions = &scene.vertices.position;
+    let mut grid: HashMap<(i64, i64, i64), Vec<u32>> = HashMap::new();
+    let mut rep = Vec::with_capacity(positions.len());
+    for (i, p) in positions.iter().enumerate() {
+        let p = p.as_dvec3();
+        let (x, y, z) = key(p);
+        // Only cells within the tolerance of the point can hold a match: usually just its own.
+        let near = |c: f64, k: i64| {
+            let f = c / cell - k as f64;
+            (if f * cell < tolerance { -1 } else { 0 })..=(if (1.0 - f) * cell < tolerance {
+                1
+            } else {
+                0
+            })
+        };
+        let mut found = None;
+        'search: for dx in near(p.x, x) {
+            for dy in near(p.y, y) {
+                for dz in near(p.z, z) {
+                    if let Some(list) = grid.get(&(x + dx, y + dy, z + dz)) {
+                        if let Some(&r) = list.iter().find(|&&r| {
+                            (positions[r as usize].as_dvec3() - p).length() <= tolerance
+                        }) {
+                            found = Some(r);
+                            break 'search;
+                        }
+                    }
+                }
+            }
+        }
+        rep.push(found.unwrap_or_else(|| {
+            grid.entry((x, y, z)).or_default().push(i as u32);
+            i as u32
+        }));
+    }
+    rep
+}
+
+/// Step 2 - triangles sharing a welded edge (all of them, on non-manifold edges), as CSR lists.
+struct Adjacency {
+    offsets: Vec<u32>,
+    neighbours: Vec<u32>,
+}
+
+impl Adjacency {
+    fn new(scene: &Scene, welded: &[u32]) -> Adjacency {
+        let mut edges: Vec<(u64, u32)> = scene
+            .triangles
+            .par_iter()
+            .enumerate()
+            .flat_map_iter(|(t, tri)| {
+                let r = tri.vertices.map(|v| welded[v as usize]);
+                (0..3).filter_map(move |k| {
+                    let (a, b) = (r[k], r[(k + 1) % 3]);
+                    (a != b).then(|| (((a.min(b) as u64) << 32) | a.max(b) as u64, t as u32))
+                })
+            })
+            .collect();
+        edges.par_sort_unstable();
+        let mut pairs: Vec<(u32, u32)> = Vec::new();
+        for group in edges.chunk_by(|a, b| a.0 == b.0) {
+            for (i, a) in group.iter().enumerate() {
+                for b in &group[i + 1..] {
+                    if a.1 != b.1 {
+                        pairs.push((a.1, b.1));
+                        pairs.push((b.1, a.1));
+                    }
+                }
+            }
+        }
+        pairs.par_sort_unstable();
+        pairs.dedup();
+        let mut offsets = vec![0u32; scene.triangles.len() + 1];
+        for &(a, _) in &pairs {
+            offsets[a as usize + 1] += 1;
+        }
+        for i in 0..scene.triangles.len() {
+            offsets[i + 1] += offsets[i];
+        }
+        Adjacency {
+            offsets,
+            neighbours: pairs.into_iter().map(|(_, b)| b).collect(),
+        }
+    }
+
+    fn of(&self, t: u32) -> &[u32] {
+        &self.neighbours[self.offsets[t as usize] as usize..self.offsets[t as usize + 1] as usize]
+    }
+}
+
+/// Steps 3 and 4 for one seed: grows, then trims until the chart meets its guarantees.
+fn grow(
+    scene: &Scene,
+    geometry: &Geometry,
+    adjacency: &Adjacency,
+    owner: &mut [u32],
+    seed: u32,
+    id: u32,
+    cos_limit: f64,
+) -> Vec<u32> {
+    let material = scene.triangles[seed as usize].material;
+    let mut members = vec![seed];
+    owner[seed as usize] = PENDING;
+    let mut direction = geometry.normal[seed as usize] * geometry.area[seed as usize];
+    let mut next = 0;
+    while next < members.len() {
+        let t = members[next];
+        next += 1;
+        for &n in adjacency.of(t) {
+            let ni = n as usize;
+            if owner[ni] != UNASSIGNED || scene.triangles[ni].material != material {
+                continue;
+            }
+            let candidate = direction + geometry.normal[ni] * geometry.area[ni];
+            if geometry.normal[ni].dot(candidate.normalize()) >= cos_limit {
+                direction = candidate;
+                owner[ni] = PENDING;
+                members.push(n);
+            }
+        }
+    }
+
+    // Step 4 - the final direction may have drifted from early members, and the projection may
+    // fold: drop offenders, keep the connected part with the seed, release the rest.
+    loop {
+        let direction = mean_normal(geometry, &members);
+        let mut drop: Vec<bool> = members
+            .iter()
+            .map(|&t| geometry.normal[t as usize].dot(direction) < cos_limit)
+            .collect();
+        if !drop.iter().any(|&d| d) {
+            let overlapping = folds(scene, &members, direction);
+            overlapping.into_iter().for_each(|k| drop[k] = true);
+        }
+        if !drop.iter().any(|&d| d) {
+            break;
+        }
+        let kept: Vec<u32> = members
+            .iter()
+            .zip(&drop)
+            .filter(|(_, d)| !**d)
+            .map(|(t, _)| *t)
+            .collect();
+        for (&t, &d) in members.iter().zip(&drop) {
+            if d {
+                owner[t as usize] = UNASSIGNED;
+            }
+        }
+        let connected = component(adjacency, owner, &kept, seed);
+        for &t in &kept {
+            owner[t as usize] = UNASSIGNED;
+        }
+        for &t in &connected {
+            owner[t as usize] = PENDING;
+        }
+        members = connected;
+    }
+    for &t in &members {
+        owner[t as usize] = id;
+    }
+    members
+}
+
+fn mean_normal(geometry: &Geometry, members: &[u32]) -> DVec3 {
+    members
+        .iter()
+        .map(|&t| geometry.normal[t as usize] * geometry.area[t as usize])
+        .sum::<DVec3>()
+        .normalize()
+}
+
+/// The members connected to `seed` (or, if the seed was dropped, to the first kept member)
+/// through edges between kept members (those marked `PENDING`).
+fn component(adjacency: &Adjacency, owner: &[u32], kept: &[u32], seed: u32) -> Vec<u32> {
+    let start = if owner[seed as usize] == PENDING {
+        seed
+    } else {
+        match kept.first() {
+            Some(&t) => t,
+            None => return vec![seed],
+        }
+    };
+    let mut seen: HashMap<u32, ()> = HashMap::new();
+    seen.insert(start, ());
+    let mut out = vec![start];
+    let mut next = 0;
+    while next < out.len() {
+        let t = out[next];
+        next += 1;
+        for &n in adjacency.of(t) {
+            if owner[n as usize] == PENDING && seen.insert(n, ()).is_none() {
+                out.push(n);
+            }
+        }
+    }
+    out
+}
+
+/// Positions of members (indices into `members`) whose projection along `direction` overlaps
+/// an earlier member's: the later of each overlapping pair.
+fn folds(scene: &Scene, members: &[u32], direction: DVec3) -> Vec<usize> {
+    let (u, v) = basis(direction);
+    let project = |t: u32| {
+        scene.triangles[t as usize].vertices.map(|i| {
+            let p = scene.vertices.position[i as usize].as_dvec3();
+            DVec2::new(p.dot(u), p.dot(v))
+        })
+    };
+    let triangles: Vec<[DVec2; 3]> = members.iter().map(|&t| project(t)).collect();
+    let mut lo = DVec2::splat(f64::INFINITY);
+    let mut hi = DVec2::splat(f64::NEG_INFINITY);
+    for t in &triangles {
+        for p in t {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+    }
+    let extent = (hi - lo).max_element().max(1e-12);
+    // A grid with about one triangle per cell; pairs are tested only within shared cells.
+    let cells = (triangles.len() as f64).sqrt().ceil().clamp(1.0, 2048.0);
+    let cell = extent / cells;
+    let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
+    let range = |t: &[DVec2; 3]| {
+        let a = t[0].min(t[1]).min(t[2]);
+        let b = t[0].max(t[1]).max(t[2]);
+        let q = |p: DVec2| ((p - lo) / cell).floor().as_i64vec2();
+        (q(a), q(b))
+    };
+    for (k, t) in triangles.iter().enumerate() {
+        let (a, b) = range(t);
+        for x in a.x..=b.x {
+            for y in a.y..=b.y {
+                grid.entry((x, y)).or_default().push(k);
+            }
+        }
+    }
+    let epsilon = extent * 1e-9;
+    let mut offending = vec![false; triangles.len()];
+    let mut keys: Vec<&(i64, i64)> = grid.keys().collect();
+    keys.sort();
+    for key in keys {
+        let list = &grid[key];
+        for (i, &a) in list.iter().enumerate() {
+            for &b in &list[i + 1..] {
+                if !offending[a.max(b)] && overlap(&triangles[a], &triangles[b], epsilon) {
+                    offending[a.max(b)] = true;
+                }
+            }
+        }
+    }
+    offending
+        .iter()
+        .enumerate()
+        .filter(|(_, o)| **o)
+        .map(|(k, _)| k)
+        .collect()
+}
+
+/// Whether two triangles' interiors overlap by more than `epsilon` (separating axis test on the
+/// six edge normals; touching neighbours are separated by their shared edge).
+fn overlap(a: &[DVec2; 3], b: &[DVec2; 3], epsilon: f64) -> bool {
+    for tri in [a, b] {
+        for k in 0..3 {
+            let e = tri[(k + 1) % 3] - tri[k];
+            let axis = DVec2::new(-e.y, e.x);
+            let span = |t: &[DVec2; 3]| {
+                let d = t.map(|p| p.dot(axis));
+                (d[0].min(d[1]).min(d[2]), d[0].max(d[1]).max(d[2]))
+            };
+            let (a0, a1) = span(a);
+            let (b0, b1) = span(b);
+            let scale = axis.length();
+            if a1 <= b0 + epsilon * scale || b1 <= a0 + epsilon * scale {
+                return false;
+            }
+        }
+    }
+    true
+}
+
+/// Any orthonormal (u, v) with u × v = n.
+fn basis(n: DVec3) -> (DVec3, DVec3) {
+    let helper = if n.x.abs() < 0.9 { DVec3::X } else { DVec3::Y };
+    let u = helper.cross(n).normalize();
+    (u, n.cross(u))
+}
+
+/// Step 5 - the projection whose axes give the smallest bounding rectangle, origin at its corner.
+fn fit_plane(scene: &Scene, geometry: &Geometry, members: &[u32]) -> (Projection, Rect) {
+    let normal = mean_normal(geometry, members);
+    let (u0, v0) = basis(normal);
+    let mut points: Vec<DVec2> = members
+        .iter()
+        .flat_map(|&t| scene.triangles[t as usize].vertices)
+        .map(|i| {
+            let p = scene.vertices.position[i as usize].as_dvec3();
+            DVec2::new(p.dot(u0), p.dot(v0))
+        })
+        .collect();
+    let hull = convex_hull(&mut points);
+    let angle = min_area_angle(&hull);
+    let (c, s) = (angle.cos(), angle.sin());
+    let u = u0 * c + v0 * s;
+    let v = normal.cross(u);
+    let mut lo = DVec2::splat(f64::INFINITY);
+    let mut hi = DVec2::splat(f64::NEG_INFINITY);
+    for p in &hull {
+        let q = DVec2::new(p.x * c + p.y * s, -p.x * s + p.y * c);
+        lo = lo.min(q);
+        hi = hi.max(q);
+    }
+    // The plane passes through the members' mean height along the normal.
+    let height = members
+        .iter()
+        .flat_map(|&t| scene.triangles[t as usize].vertices)
+        .map(|i| scene.vertices.position[i as usize].as_dvec3().dot(normal))
+        .sum::<f64>()
+        / (3 * members.len()) as f64;
+    let origin = u * lo.x + v * lo.y + normal * height;
+    let projection = Projection {
+        origin,
+        u,
+        v,
+        normal,
+    };
+    (
+        projection,
+        Rect {
+            min: DVec2::ZERO,
+            max: hi - lo,
+        },
+    )
+}
+
+/// Andrew's monotone chain; counter-clockwise, without collinear points.
+fn convex_hull(points: &mut [DVec2]) -> Vec<DVec2> {
+    points.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    if points.len() < 3 {
+        return points.to_vec();
+    }
+    let cross = |o: DVec2, a: DVec2, b: DVec2| (a - o).perp_dot(b - o);
+    let mut hull: Vec<DVec2> = Vec::with_capacity(points.len() + 1);
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &DVec2>> = if pass == 0 {
+            Box::new(points.iter())
+        } else {
+            Box::new(points.iter().rev())
+        };
+        for &p in iter {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    hull
+}
+
+/// The rotation (radians) of the plane axes that minimises the hull's bounding rectangle: one of
+/// the rectangle's sides lies along a hull edge (Freeman & Shapira 1975).
+fn min_area_angle(hull: &[DVec2]) -> f64 {
+    let mut best = (f64::INFINITY, 0.0);
+    for k in 0..hull.len() {
+        let e = hull[(k + 1) % hull.len()] - hull[k];
+        if e.length_squared() == 0.0 {
+            continue;
+        }
+        let angle = e.y.atan2(e.x);
+        let (c, s) = (angle.cos(), angle.sin());
+        let mut lo = DVec2::splat(f64::INFINITY);
+        let mut hi = DVec2::splat(f64::NEG_INFINITY);
+        for p in hull {
+            let q = DVec2::new(p.x * c + p.y * s, -p.x * s + p.y * c);
+            lo = lo.min(q);
+            hi = hi.max(q);
+        }
+        let area = (hi - lo).x * (hi - lo).y;
+        if area < best.0 - 1e-12 * area.abs() {
+            best = (area, angle);
+        }
+    }
+    best.1
+}
+
+/// Per-vertex plane coordinates of a chart's triangles, for stages that rasterise them.
+pub fn projected(scene: &Scene, chart: &Chart) -> Vec<[DVec2; 3]> {
+    chart
+        .triangles
+        .iter()
+        .map(|&t| {
+            scene.triangles[t as usize].vertices.map(|v| {
+                chart
+                    .projection
+                    .plane(scene.vertices.position[v as usize].as_dvec3())
+            })
+        })
+        .collect()
+}

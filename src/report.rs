@@ -1,0 +1,118 @@
+//! `report.json`: stable, machine-readable results of a bake. The key names are a contract
+//! (README, "report.json"); later stages add keys, none is renamed.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::Serialize;
+
+use crate::chart_texture::CapReport;
+use crate::scene::Scene;
+use crate::tonemap::ToneMap;
+use crate::Baked;
+
+/// One bucket of the chart size histogram.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct SizeBucket {
+    pub max_side: u32,
+    pub charts: usize,
+}
+
+/// The report of one bake.
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    pub input: String,
+    pub triangles_in: usize,
+    pub vertices_in: usize,
+    pub charts: usize,
+    /// Texels of all chart textures at stage 2.
+    pub texels_full: u64,
+    /// Texels after stage 3.
+    pub texels_compressed: u64,
+    /// Charts by the larger side of their compressed texture: each bucket counts sides in
+    /// (max_side/2, max_side], max_side a power of two; the 16 bucket also counts anything smaller.
+    pub chart_sizes: Vec<SizeBucket>,
+    pub resolution_cap: CapReport,
+    pub tonemap: ToneMap,
+    /// Recoverable oddities of the input, by kind (only non-zero counts).
+    pub warnings: BTreeMap<String, usize>,
+    /// Wall-clock seconds per stage.
+    pub timings_s: BTreeMap<String, f64>,
+    /// Peak resident memory of the process, bytes (Linux `VmHWM`; 0 where unknown).
+    pub peak_rss_bytes: u64,
+}
+
+/// Builds the report of a bake.
+pub fn build(
+    input: &Path,
+    scene: &Scene,
+    baked: &Baked,
+    mut timings_s: BTreeMap<String, f64>,
+) -> Report {
+    timings_s.extend(baked.timings_s.iter().map(|(k, v)| (k.clone(), *v)));
+    let mut buckets: BTreeMap<u32, usize> = BTreeMap::new();
+    for c in &baked.compressed {
+        *buckets
+            .entry(c.width.max(c.height).max(16).next_power_of_two())
+            .or_insert(0) += 1;
+    }
+    let chart_sizes = buckets
+        .into_iter()
+        .map(|(max_side, charts)| SizeBucket { max_side, charts })
+        .collect();
+    let w = &scene.warnings;
+    let warnings = [
+        ("degenerate_triangles", w.degenerate_triangles),
+        ("non_finite_positions", w.non_finite_positions),
+        ("nan_illuminance", w.nan_illuminance),
+        ("inf_illuminance", w.inf_illuminance),
+        ("negative_illuminance", w.negative_illuminance),
+        ("computed_normals", w.computed_normals),
+        ("non_triangle_primitives", w.non_triangle_primitives),
+        ("missing_illuminance_zeroed", w.missing_illuminance_zeroed),
+        ("missing_illuminance_skipped", w.missing_illuminance_skipped),
+    ]
+    .into_iter()
+    .filter(|(_, n)| *n > 0)
+    .map(|(k, n)| (k.to_string(), n))
+    .collect();
+    Report {
+        input: input.display().to_string(),
+        triangles_in: scene.triangles.len(),
+        vertices_in: scene.vertices.len(),
+        charts: baked.charts.len(),
+        texels_full: baked.resolutions.iter().map(|r| r.texels()).sum(),
+        texels_compressed: baked
+            .compressed
+            .iter()
+            .map(|c| c.width as u64 * c.height as u64)
+            .sum(),
+        chart_sizes,
+        resolution_cap: baked.caps,
+        tonemap: baked.tonemap,
+        warnings,
+        timings_s,
+        peak_rss_bytes: peak_rss_bytes(),
+    }
+}
+
+/// Peak resident set size so far, from `/proc/self/status`.
+pub fn peak_rss_bytes() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|kb| kb.parse::<u64>().ok())
+        })
+        .map_or(0, |kb| kb * 1024)
+}
+
+/// Writes `report.json` into `dir` atomically (a temporary name, then a rename).
+pub fn write(dir: &Path, report: &Report) -> std::io::Result<()> {
+    let text = serde_json::to_string_pretty(report).map_err(std::io::Error::other)?;
+    let temporary = dir.join("report.json.partial");
+    std::fs::write(&temporary, text + "\n")?;
+    std::fs::rename(&temporary, dir.join("report.json"))
+}

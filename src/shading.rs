@@ -1,0 +1,150 @@
+//! The quantity at a surface point, computed exactly from the source data: the barycentric
+//! illuminance of the triangle, times ρ/π for luminance, where ρ is the base colour factor times a
+//! bilinear lookup of the base colour texture (sRGB-decoded, with the sampler's wrap modes).
+//! Stage 2 (chart textures), stage 5 (baking) and the error measurement all use it.
+
+use glam::{Vec2, Vec3};
+
+use crate::scene::{Scene, Texture, Wrap};
+
+/// What the textures hold.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Quantity {
+    /// Luminance L = ρE/π, cd/m².
+    #[default]
+    Luminance,
+    /// Illuminance E, lux.
+    Illuminance,
+}
+
+/// sRGB-encoded 8-bit value to linear, by table.
+fn srgb_to_linear_table() -> &'static [f32; 256] {
+    static TABLE: std::sync::OnceLock<[f32; 256]> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        std::array::from_fn(|i| {
+            let c = i as f32 / 255.0;
+            if c <= 0.04045 {
+                c / 12.92
+            } else {
+                ((c + 0.055) / 1.055).powf(2.4)
+            }
+        })
+    })
+}
+
+/// Linear [0, 1] to sRGB-encoded [0, 1].
+pub fn linear_to_srgb(c: f32) -> f32 {
+    if c <= 0.003_130_8 {
+        12.92 * c
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+fn wrap(coordinate: f32, size: u32, mode: Wrap) -> u32 {
+    let n = size as i64;
+    let i = coordinate.floor() as i64;
+    let wrapped = match mode {
+        Wrap::ClampToEdge => i.clamp(0, n - 1),
+        Wrap::Repeat => i.rem_euclid(n),
+        Wrap::MirroredRepeat => {
+            let period = i.rem_euclid(2 * n);
+            if period < n {
+                period
+            } else {
+                2 * n - 1 - period
+            }
+        }
+    };
+    wrapped as u32
+}
+
+/// Bilinear lookup, linear RGB. `uv` in glTF convention (origin top-left, texel centres at
+/// (i + 0.5) / size).
+pub fn texture_lookup(texture: &Texture, uv: Vec2) -> Vec3 {
+    let (w, h) = texture.image.dimensions();
+    let x = uv.x * w as f32 - 0.5;
+    let y = uv.y * h as f32 - 0.5;
+    let (fx, fy) = (x - x.floor(), y - y.floor());
+    let table = srgb_to_linear_table();
+    let texel = |dx: f32, dy: f32| {
+        let px = texture.image.get_pixel(
+            wrap(x + dx, w, texture.wrap_s),
+            wrap(y + dy, h, texture.wrap_t),
+        );
+        Vec3::new(
+            table[px[0] as usize],
+            table[px[1] as usize],
+            table[px[2] as usize],
+        )
+    };
+    let top = texel(0.0, 0.0).lerp(texel(1.0, 0.0), fx);
+    let bottom = texel(0.0, 1.0).lerp(texel(1.0, 1.0), fx);
+    top.lerp(bottom, fy)
+}
+
+/// The quantity on triangle `t` at barycentric coordinates `b` (weights of its three vertices).
+pub fn quantity(scene: &Scene, t: u32, b: Vec3, quantity: Quantity) -> Vec3 {
+    let triangle = &scene.triangles[t as usize];
+    let [i, j, k] = triangle.vertices.map(|v| v as usize);
+    let e = &scene.vertices.illuminance;
+    let illuminance = e[i] * b.x + e[j] * b.y + e[k] * b.z;
+    match quantity {
+        Quantity::Illuminance => illuminance,
+        Quantity::Luminance => {
+            let material = &scene.materials[triangle.material.0 as usize];
+            let mut rho = material.base_color_factor.truncate();
+            if let Some(texture) = material.base_color_texture {
+                let uv = &scene.vertices.uv;
+                let at = uv[i] * b.x + uv[j] * b.y + uv[k] * b.z;
+                rho *= texture_lookup(&scene.textures[texture.texture.0 as usize], at);
+            }
+            illuminance * rho / std::f32::consts::PI
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn checker(wrap_s: Wrap, wrap_t: Wrap) -> Texture {
+        let image = image::RgbaImage::from_fn(2, 2, |x, y| {
+            if (x + y) % 2 == 0 {
+                image::Rgba([255, 255, 255, 255])
+            } else {
+                image::Rgba([0, 0, 0, 255])
+            }
+        });
+        Texture {
+            source_index: 0,
+            image,
+            wrap_s,
+            wrap_t,
+        }
+    }
+
+    #[test]
+    fn bilinear_lookup_hits_texel_centres_and_wraps() {
+        let t = checker(Wrap::Repeat, Wrap::ClampToEdge);
+        assert_eq!(texture_lookup(&t, Vec2::new(0.25, 0.25)), Vec3::ONE);
+        assert_eq!(texture_lookup(&t, Vec2::new(0.75, 0.25)), Vec3::ZERO);
+        // Halfway between centres: the mean, in linear units.
+        assert!((texture_lookup(&t, Vec2::new(0.5, 0.25)) - Vec3::splat(0.5)).length() < 1e-6);
+        // Repeat in s: one period on is the same texel.
+        assert_eq!(texture_lookup(&t, Vec2::new(1.25, 0.25)), Vec3::ONE);
+        // Clamp in t: far below the image is the last row (y = 1: black at x = 0).
+        assert_eq!(texture_lookup(&t, Vec2::new(0.25, 7.0)), Vec3::ZERO);
+        let m = checker(Wrap::MirroredRepeat, Wrap::MirroredRepeat);
+        assert_eq!(texture_lookup(&m, Vec2::new(1.25, 0.25)), Vec3::ZERO);
+    }
+
+    #[test]
+    fn srgb_round_trip() {
+        let table = srgb_to_linear_table();
+        for i in [0usize, 1, 50, 128, 200, 255] {
+            assert!((linear_to_srgb(table[i]) * 255.0 - i as f32).abs() < 1e-3);
+        }
+    }
+}

@@ -1,0 +1,218 @@
+//! The global tone-mapping operator, computed once per scene before stage 2.
+//!
+//! Statistics are taken "over surface area": at [`STATISTIC_SAMPLES`] area-uniform points of the
+//! surface (fixed seed), where the quantity is computed exactly (see [`crate::shading`]).
+
+use glam::Vec3;
+
+use crate::scene::Scene;
+use crate::shading::{linear_to_srgb, quantity, Quantity};
+
+/// Area-uniform points for the statistics.
+pub const STATISTIC_SAMPLES: usize = 100_000;
+/// `--white auto`: this fraction of the surface is at or below white.
+pub const AUTO_WHITE_PERCENTILE: f64 = 0.99;
+/// Reinhard's key value a.
+pub const REINHARD_KEY: f32 = 0.18;
+/// Keeps the logarithm finite in the log-average (in the quantity's units).
+const LOG_DELTA: f32 = 1e-4;
+
+/// `--tonemap`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Operator {
+    /// display = clamp(Q / white, 0, 1), then sRGB-encoded.
+    #[default]
+    Linear,
+    /// Reinhard et al. 2002, global: log-average key, a = 0.18, white point.
+    Reinhard,
+}
+
+/// `--white`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum White {
+    /// A high percentile of the quantity over surface area ([`AUTO_WHITE_PERCENTILE`]).
+    #[default]
+    Auto,
+    /// In the quantity's units (cd/m² or lux).
+    Value(f32),
+}
+
+/// Options of the tone-mapping step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TonemapSettings {
+    /// Default: linear.
+    pub operator: Operator,
+    /// Default: auto.
+    pub white: White,
+}
+
+/// The scene's tone map.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct ToneMap {
+    pub operator: Operator,
+    pub quantity: Quantity,
+    /// The quantity that maps to display white, in its units (luminance of the white point for
+    /// Reinhard).
+    pub white: f32,
+    /// Reinhard: the log-average luminance of the scene; linear: absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub log_average: Option<f32>,
+}
+
+fn luma(c: Vec3) -> f32 {
+    0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
+}
+
+impl ToneMap {
+    /// Linear quantity to display values: sRGB-encoded, 0–255 per channel (not rounded).
+    pub fn display(&self, q: Vec3) -> Vec3 {
+        let linear = match self.operator {
+            Operator::Linear => q / self.white,
+            Operator::Reinhard => {
+                let lw = luma(q);
+                if lw <= 0.0 {
+                    Vec3::ZERO
+                } else {
+                    let scale = REINHARD_KEY / self.log_average.unwrap_or(1.0);
+                    let l = lw * scale;
+                    let white = self.white * scale;
+                    let ld = l * (1.0 + l / (white * white)) / (1.0 + l);
+                    q * (ld / lw)
+                }
+            }
+        };
+        linear.clamp(Vec3::ZERO, Vec3::ONE).map(linear_to_srgb) * 255.0
+    }
+}
+
+/// Computes the tone map of a scene.
+pub fn compute(scene: &Scene, what: Quantity, settings: &TonemapSettings) -> ToneMap {
+    let samples = surface_samples(scene, what);
+    let lumas: Vec<(f32, f32)> = samples.iter().map(|&(q, w)| (luma(q), w)).collect();
+    let white = match settings.white {
+        White::Value(v) => v,
+        White::Auto => weighted_percentile(&lumas, AUTO_WHITE_PERCENTILE),
+    }
+    .max(f32::MIN_POSITIVE);
+    let log_average = (settings.operator == Operator::Reinhard).then(|| {
+        let total: f64 = lumas.iter().map(|&(_, w)| w as f64).sum();
+        let sum: f64 = lumas
+            .iter()
+            .map(|&(l, w)| w as f64 * ((LOG_DELTA + l) as f64).ln())
+            .sum();
+        (sum / total).exp() as f32
+    });
+    ToneMap {
+        operator: settings.operator,
+        quantity: what,
+        white,
+        log_average,
+    }
+}
+
+/// The value below which `fraction` of the weight lies.
+fn weighted_percentile(values: &[(f32, f32)], fraction: f64) -> f32 {
+    let mut sorted = values.to_vec();
+    sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let total: f64 = sorted.iter().map(|&(_, w)| w as f64).sum();
+    let mut acc = 0.0;
+    for &(v, w) in &sorted {
+        acc += w as f64;
+        if acc >= fraction * total {
+            return v;
+        }
+    }
+    sorted.last().map_or(1.0, |s| s.0)
+}
+
+/// The quantity at area-uniform points of the surface, each with weight 1 (the sampling already
+/// follows area). Deterministic: a fixed-seed generator.
+fn surface_samples(scene: &Scene, what: Quantity) -> Vec<(Vec3, f32)> {
+    let mut cumulative = Vec::with_capacity(scene.triangles.len());
+    let mut total = 0.0f64;
+    for t in &scene.triangles {
+        total += scene.triangle_area(t);
+        cumulative.push(total);
+    }
+    let mut rng = SplitMix(0x1ab5_ca1e);
+    (0..STATISTIC_SAMPLES)
+        .map(|_| {
+            let target = rng.unit() * total;
+            let t = cumulative
+                .partition_point(|&c| c < target)
+                .min(scene.triangles.len() - 1);
+            let (mut r1, mut r2) = (rng.unit(), rng.unit());
+            if r1 + r2 > 1.0 {
+                (r1, r2) = (1.0 - r1, 1.0 - r2);
+            }
+            let b = Vec3::new((1.0 - r1 - r2) as f32, r1 as f32, r2 as f32);
+            (quantity(scene, t as u32, b, what), 1.0)
+        })
+        .collect()
+}
+
+/// SplitMix64, for deterministic sampling.
+pub(crate) struct SplitMix(pub u64);
+
+impl SplitMix {
+    pub fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1).
+    pub fn unit(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn linear(white: f32) -> ToneMap {
+        ToneMap {
+            operator: Operator::Linear,
+            quantity: Quantity::Luminance,
+            white,
+            log_average: None,
+        }
+    }
+
+    #[test]
+    fn linear_maps_white_to_255_and_clamps() {
+        let t = linear(100.0);
+        assert!((t.display(Vec3::splat(100.0)) - Vec3::splat(255.0)).abs().max_element() < 1e-3);
+        assert!((t.display(Vec3::splat(1000.0)) - Vec3::splat(255.0)).abs().max_element() < 1e-3);
+        assert_eq!(t.display(Vec3::ZERO), Vec3::ZERO);
+        // 18 % grey is sRGB 118.
+        assert!((t.display(Vec3::splat(18.0)).x - 117.9).abs() < 0.5);
+    }
+
+    #[test]
+    fn reinhard_maps_its_white_point_to_white_and_the_key_to_a_third() {
+        let t = ToneMap {
+            operator: Operator::Reinhard,
+            quantity: Quantity::Luminance,
+            white: 1000.0,
+            log_average: Some(10.0),
+        };
+        assert!((t.display(Vec3::splat(1000.0)).x - 255.0).abs() < 1e-3);
+        // At the log-average, L = a = 0.18 and (with a far white) Ld ≈ 0.18 / 1.18.
+        let far = ToneMap { white: 1e9, ..t };
+        let expected = linear_to_srgb(0.18 / 1.18) * 255.0;
+        assert!((far.display(Vec3::splat(10.0)).x - expected).abs() < 0.05);
+    }
+
+    #[test]
+    fn weighted_percentile_follows_weights() {
+        let v = [(1.0, 1.0), (2.0, 1.0), (3.0, 8.0)];
+        assert_eq!(weighted_percentile(&v, 0.1), 1.0);
+        assert_eq!(weighted_percentile(&v, 0.2), 2.0);
+        assert_eq!(weighted_percentile(&v, 0.99), 3.0);
+    }
+}
