@@ -584,3 +584,206 @@ pub fn projected(scene: &Scene, chart: &Chart) -> Vec<[DVec2; 3]> {
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+
+    fn scene(positions: &[DVec3], triangles: &[[u32; 3]]) -> Scene {
+        Scene::from_triangles(positions, triangles, &vec![Vec3::ONE; positions.len()])
+    }
+
+    /// A grid of n × n quads over the unit square in the XZ plane, facing +Y.
+    fn grid(n: u32, welded: bool) -> Scene {
+        let mut positions = Vec::new();
+        let mut triangles = Vec::new();
+        let p = |i: u32, j: u32| DVec3::new(i as f64 / n as f64, 0.0, -(j as f64) / n as f64);
+        if welded {
+            for j in 0..=n {
+                for i in 0..=n {
+                    positions.push(p(i, j));
+                }
+            }
+            let id = |i: u32, j: u32| j * (n + 1) + i;
+            for j in 0..n {
+                for i in 0..n {
+                    triangles.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+                    triangles.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+                }
+            }
+        } else {
+            for j in 0..n {
+                for i in 0..n {
+                    for corners in [
+                        [p(i, j), p(i + 1, j), p(i + 1, j + 1)],
+                        [p(i, j), p(i + 1, j + 1), p(i, j + 1)],
+                    ] {
+                        let base = positions.len() as u32;
+                        positions.extend(corners);
+                        triangles.push([base, base + 1, base + 2]);
+                    }
+                }
+            }
+        }
+        scene(&positions, &triangles)
+    }
+
+    fn assert_within_angle(scene: &Scene, charts: &[Chart], degrees: f64) {
+        let geometry = Geometry::new(scene);
+        let cos = degrees.to_radians().cos();
+        for c in charts {
+            for &t in &c.triangles {
+                let d = geometry.normal[t as usize].dot(c.projection.normal);
+                assert!(
+                    d >= cos - 1e-12,
+                    "chart {:?}: member at {:.2}°",
+                    c.id,
+                    d.acos().to_degrees()
+                );
+            }
+        }
+    }
+
+    fn assert_no_folds(scene: &Scene, charts: &[Chart]) {
+        for c in charts {
+            let p = projected(scene, c);
+            for i in 0..p.len() {
+                for j in i + 1..p.len() {
+                    assert!(!overlap(&p[i], &p[j], 1e-9), "chart {:?} folds", c.id);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_planar_quad_is_one_chart() {
+        let s = grid(4, true);
+        let charts = build(&s, &ChartSettings::default());
+        assert_eq!(charts.len(), 1);
+        assert_eq!(charts[0].triangles.len(), 32);
+        assert!((charts[0].area - 1.0).abs() < 1e-6);
+        assert!((charts[0].projection.normal - DVec3::Y).length() < 1e-9);
+        // The smallest bounding rectangle of a unit square is the square.
+        assert!((charts[0].rect.size() - DVec2::ONE).abs().max_element() < 1e-6);
+    }
+
+    #[test]
+    fn unwelded_input_gives_the_same_charts() {
+        let welded = build(&grid(4, true), &ChartSettings::default());
+        let unwelded = build(&grid(4, false), &ChartSettings::default());
+        assert_eq!(unwelded.len(), welded.len());
+        let mut a: Vec<u32> = welded[0].triangles.clone();
+        let mut b: Vec<u32> = unwelded[0].triangles.clone();
+        a.sort();
+        b.sort();
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    fn a_cube_is_six_charts() {
+        let corners: Vec<DVec3> = (0..8)
+            .map(|i| DVec3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64))
+            .collect();
+        let faces = [
+            [0, 2, 3, 1],
+            [4, 5, 7, 6],
+            [0, 1, 5, 4],
+            [2, 6, 7, 3],
+            [0, 4, 6, 2],
+            [1, 3, 7, 5],
+        ];
+        let triangles: Vec<[u32; 3]> = faces
+            .iter()
+            .flat_map(|f| [[f[0], f[1], f[2]], [f[0], f[2], f[3]]])
+            .collect();
+        let s = scene(&corners, &triangles);
+        let charts = build(&s, &ChartSettings::default());
+        assert_eq!(charts.len(), 6);
+        for c in &charts {
+            assert_eq!(c.triangles.len(), 2);
+            assert!((c.area - 1.0).abs() < 1e-9);
+        }
+        assert_within_angle(&s, &charts, 45.0);
+    }
+
+    #[test]
+    fn sphere_charts_keep_their_members_within_the_angle() {
+        let (rings, segments) = (16u32, 32u32);
+        let mut positions = vec![DVec3::Y, -DVec3::Y];
+        for r in 1..rings {
+            let phi = std::f64::consts::PI * r as f64 / rings as f64;
+            for s in 0..segments {
+                let theta = 2.0 * std::f64::consts::PI * s as f64 / segments as f64;
+                positions.push(DVec3::new(
+                    phi.sin() * theta.cos(),
+                    phi.cos(),
+                    -phi.sin() * theta.sin(),
+                ));
+            }
+        }
+        let id = |r: u32, s: u32| 2 + (r - 1) * segments + s % segments;
+        let mut triangles = Vec::new();
+        for s in 0..segments {
+            triangles.push([0, id(1, s), id(1, s + 1)]);
+            triangles.push([1, id(rings - 1, s + 1), id(rings - 1, s)]);
+            for r in 1..rings - 1 {
+                triangles.push([id(r, s), id(r + 1, s), id(r + 1, s + 1)]);
+                triangles.push([id(r, s), id(r + 1, s + 1), id(r, s + 1)]);
+            }
+        }
+        let s = scene(&positions, &triangles);
+        for angle in [45.0, 30.0, 60.0] {
+            let charts = build(
+                &s,
+                &ChartSettings {
+                    normal_angle_deg: angle,
+                },
+            );
+            assert_within_angle(&s, &charts, angle);
+            assert_no_folds(&s, &charts);
+            let members: usize = charts.iter().map(|c| c.triangles.len()).sum();
+            assert_eq!(
+                members,
+                triangles.len(),
+                "every triangle in exactly one chart"
+            );
+            // A sphere needs several charts, but far fewer than triangles.
+            assert!(
+                charts.len() >= 4 && charts.len() < triangles.len() / 8,
+                "{} charts at {angle}°",
+                charts.len()
+            );
+        }
+    }
+
+    /// A helicoid ribbon (a spiral ramp) rises gently, so every normal is within a few degrees
+    /// of vertical, yet after one turn its projection overlaps itself: it must be split.
+    #[test]
+    fn a_folded_strip_is_split() {
+        let (steps, turns) = (90u32, 1.5);
+        let mut positions = Vec::new();
+        for k in 0..=steps {
+            let a = 2.0 * std::f64::consts::PI * turns * k as f64 / steps as f64;
+            let h = 0.3 * a / (2.0 * std::f64::consts::PI);
+            positions.push(DVec3::new(a.cos(), h, -a.sin()));
+            positions.push(DVec3::new(2.0 * a.cos(), h, -2.0 * a.sin()));
+        }
+        let mut triangles = Vec::new();
+        for k in 0..steps {
+            let (i0, o0, i1, o1) = (2 * k, 2 * k + 1, 2 * k + 2, 2 * k + 3);
+            triangles.push([i0, o0, o1]);
+            triangles.push([i0, o1, i1]);
+        }
+        let s = scene(&positions, &triangles);
+        let geometry = Geometry::new(&s);
+        assert!(
+            geometry.normal.iter().all(|n| n.y > 0.9),
+            "the ramp is gentle"
+        );
+        let charts = build(&s, &ChartSettings::default());
+        assert!(charts.len() >= 2, "{} chart(s)", charts.len());
+        assert_no_folds(&s, &charts);
+        assert_within_angle(&s, &charts, 45.0);
+    }
+}

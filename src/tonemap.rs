@@ -186,8 +186,18 @@ mod tests {
     #[test]
     fn linear_maps_white_to_255_and_clamps() {
         let t = linear(100.0);
-        assert!((t.display(Vec3::splat(100.0)) - Vec3::splat(255.0)).abs().max_element() < 1e-3);
-        assert!((t.display(Vec3::splat(1000.0)) - Vec3::splat(255.0)).abs().max_element() < 1e-3);
+        assert!(
+            (t.display(Vec3::splat(100.0)) - Vec3::splat(255.0))
+                .abs()
+                .max_element()
+                < 1e-3
+        );
+        assert!(
+            (t.display(Vec3::splat(1000.0)) - Vec3::splat(255.0))
+                .abs()
+                .max_element()
+                < 1e-3
+        );
         assert_eq!(t.display(Vec3::ZERO), Vec3::ZERO);
         // 18 % grey is sRGB 118.
         assert!((t.display(Vec3::splat(18.0)).x - 117.9).abs() < 0.5);

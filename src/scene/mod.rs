@@ -281,3 +281,44 @@ impl Scene {
         self.triangles.iter().map(|t| self.triangle_area(t)).sum()
     }
 }
+
+#[cfg(test)]
+impl Scene {
+    /// A scene of one default material from world-space triangles, for tests. Vertices are
+    /// shared as `triangles` index them; normals are the mean of the adjacent face normals.
+    pub(crate) fn from_triangles(
+        positions: &[DVec3],
+        triangles: &[[u32; 3]],
+        illuminance: &[Vec3],
+    ) -> Scene {
+        let mut bounds = Bounds::EMPTY;
+        positions.iter().for_each(|p| bounds.include(*p));
+        let origin = bounds.center();
+        let mut normal = vec![DVec3::ZERO; positions.len()];
+        for t in triangles {
+            let [a, b, c] = t.map(|v| positions[v as usize]);
+            let face = (b - a).cross(c - a);
+            t.iter().for_each(|&v| normal[v as usize] += face);
+        }
+        Scene {
+            origin,
+            vertices: Vertices {
+                position: positions.iter().map(|p| (*p - origin).as_vec3()).collect(),
+                normal: normal.iter().map(|n| n.normalize().as_vec3()).collect(),
+                illuminance: illuminance.to_vec(),
+                uv: vec![Vec2::ZERO; positions.len()],
+            },
+            triangles: triangles
+                .iter()
+                .map(|&vertices| Triangle {
+                    vertices,
+                    material: MaterialId(0),
+                })
+                .collect(),
+            materials: vec![Material::gltf_default()],
+            textures: Vec::new(),
+            source: SourceSummary::default(),
+            warnings: Warnings::default(),
+        }
+    }
+}
