@@ -4,9 +4,10 @@
 //! # Resolution
 //! A chart's texel is `--texel` metres, or finer where its base colour texture is denser (so
 //! baked textures don't blur): the area-weighted mean texture density of its triangles, from the
-//! texture's size and each triangle's UV-to-surface scale. Two caps keep the work bounded when
+//! texture's size and each triangle's UV-to-surface scale. Two rules keep the work bounded when
 //! that asks for absurd resolutions (a texture repeated ten times per metre):
-//! 1. no chart beyond one atlas: at most `atlas_size²` texels;
+//! 1. no chart beyond one atlas: a chart larger than an atlas side is cut into tiles (see
+//!    `bake` and [`crate::charts::tile`]), so no texture exceeds `atlas_size²` texels;
 //! 2. the scene's stage-2 texels at most [`BUDGET_MULTIPLE`] times the total atlas budget
 //!    (`atlases × atlas_size²`): the finest charts are coarsened to a common floor texel size,
 //!    found by bisection, until the sum fits. Stage 4 would scale them down anyway.
@@ -73,26 +74,29 @@ impl Resolution {
         }
     }
 
+    /// The same texel size over another chart (a tile).
+    pub fn for_chart(&self, chart: &Chart) -> Resolution {
+        Resolution::of(chart, self.texel_m)
+    }
+
     pub fn texels(&self) -> u64 {
         self.width as u64 * self.height as u64
     }
 }
 
-/// When the resolution caps applied.
+/// When the resolution cap applied.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct CapReport {
-    /// Charts coarsened to fit one atlas.
-    pub charts_over_one_atlas: usize,
     /// The scene's stage-2 texel limit (BUDGET_MULTIPLE × atlas budget).
     pub scene_limit_texels: u64,
-    /// The floor texel size the scene limit imposed, metres (absent when it did not apply).
+    /// The floor texel size the limit imposed, metres (absent when it did not apply).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub floor_texel_m: Option<f64>,
     /// Charts coarsened by that floor.
     pub charts_floored: usize,
 }
 
-/// Stage-2 resolutions for all charts, and how the caps applied.
+/// Stage-2 resolutions for all charts, and how the scene cap applied.
 pub fn resolutions(
     scene: &Scene,
     charts: &[Chart],
@@ -100,40 +104,16 @@ pub fn resolutions(
     atlas_size: u32,
     atlases: u32,
 ) -> (Vec<Resolution>, CapReport) {
-    let atlas_texels = atlas_size as f64 * atlas_size as f64;
-    let mut over_one_atlas = 0;
     let wanted: Vec<f64> = charts
         .iter()
         .map(|chart| {
-            let mut t = settings
+            settings
                 .texel_m
-                .min(texture_texel(scene, chart).unwrap_or(f64::INFINITY));
-            // Cap 1: at most one atlas of texels (the +1 texel per side covers the rounding up).
-            let size = chart.rect.size();
-            let fits = |t: f64| ((size.x / t).ceil() + 0.0) * (size.y / t).ceil() <= atlas_texels;
-            if !fits(t) {
-                over_one_atlas += 1;
-                let mut lo = t;
-                let mut hi = t.max(((size.x + size.y) / atlas_size as f64).max(t) * 2.0);
-                while !fits(hi) {
-                    hi *= 2.0;
-                }
-                for _ in 0..60 {
-                    let mid = 0.5 * (lo + hi);
-                    if fits(mid) {
-                        hi = mid;
-                    } else {
-                        lo = mid;
-                    }
-                }
-                t = hi;
-            }
-            t
+                .min(texture_texel(scene, chart).unwrap_or(f64::INFINITY))
         })
         .collect();
-
-    // Cap 2: the scene total, by raising a common floor under the finest charts.
-    let limit = (BUDGET_MULTIPLE * atlas_texels * atlases as f64) as u64;
+    // The scene total is capped by raising a common floor under the finest charts.
+    let limit = (BUDGET_MULTIPLE * atlas_size as f64 * atlas_size as f64 * atlases as f64) as u64;
     let total = |floor: f64| -> u64 {
         charts
             .iter()
@@ -159,13 +139,12 @@ pub fn resolutions(
         floor = Some(hi);
     }
     let f = floor.unwrap_or(0.0);
-    let resolutions: Vec<Resolution> = charts
+    let resolutions = charts
         .iter()
         .zip(&wanted)
         .map(|(c, &t)| Resolution::of(c, t.max(f)))
         .collect();
     let report = CapReport {
-        charts_over_one_atlas: over_one_atlas,
         scene_limit_texels: limit,
         floor_texel_m: floor,
         charts_floored: wanted.iter().filter(|&&t| t < f).count(),
@@ -293,6 +272,130 @@ pub fn rasterise(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::charts::{build, ChartSettings};
+    use crate::scene::{Material, MaterialId, Texture, TextureId, TextureRef, Wrap};
+    use glam::{DVec3, Vec2};
+
+    /// A textured 10 × 10 m floor (1024² texture repeated `repeats` times per metre) and an
+    /// untextured 1 m² wall.
+    fn floor_and_wall(repeats: f32) -> Scene {
+        let p = [
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(10.0, 0.0, 0.0),
+            DVec3::new(10.0, 0.0, -10.0),
+            DVec3::new(0.0, 0.0, -10.0),
+            DVec3::new(0.0, 0.0, -12.0),
+            DVec3::new(1.0, 0.0, -12.0),
+            DVec3::new(1.0, 1.0, -12.0),
+            DVec3::new(0.0, 1.0, -12.0),
+        ];
+        let mut scene = Scene::from_triangles(
+            &p,
+            &[[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]],
+            &[Vec3::ONE; 8],
+        );
+        for (v, uv) in [
+            (1, Vec2::new(10.0, 0.0)),
+            (2, Vec2::new(10.0, 10.0)),
+            (3, Vec2::new(0.0, 10.0)),
+        ] {
+            scene.vertices.uv[v] = uv * repeats;
+        }
+        scene.textures.push(Texture {
+            source_index: 0,
+            image: image::RgbaImage::new(1024, 1024),
+            wrap_s: Wrap::Repeat,
+            wrap_t: Wrap::Repeat,
+        });
+        scene.materials.push(Material {
+            base_color_texture: Some(TextureRef {
+                texture: TextureId(0),
+                tex_coord: 0,
+            }),
+            ..Material::gltf_default()
+        });
+        scene.triangles[0].material = MaterialId(1);
+        scene.triangles[1].material = MaterialId(1);
+        scene
+    }
+
+    #[test]
+    fn texture_density_sets_the_texel_unless_the_scene_cap_applies() {
+        // Once per metre: 1024 texels per metre, finer than the 1 cm default.
+        let scene = floor_and_wall(1.0);
+        let charts = build(&scene, &ChartSettings::default());
+        let (r, cap) = resolutions(&scene, &charts, &TextureSettings::default(), 2048, 16);
+        let floor = charts
+            .iter()
+            .position(|c| c.material == MaterialId(1))
+            .unwrap();
+        assert!((r[floor].texel_m - 1.0 / 1024.0).abs() < 1e-9);
+        assert_eq!((r[floor].width, r[floor].height), (10240, 10240));
+        assert_eq!(cap.floor_texel_m, None);
+        // Ten times per metre asks for 10^10 texels: the floor rises until the scene holds
+        // 4 × 16 × 2048² texels, the floor's texel sqrt(100 m² / 268M) ≈ 0.61 mm.
+        let scene = floor_and_wall(10.0);
+        let charts = build(&scene, &ChartSettings::default());
+        let (r, cap) = resolutions(&scene, &charts, &TextureSettings::default(), 2048, 16);
+        let total: u64 = r.iter().map(Resolution::texels).sum();
+        assert!(
+            total <= cap.scene_limit_texels && total > cap.scene_limit_texels * 99 / 100,
+            "{total}"
+        );
+        let floor_texel = cap.floor_texel_m.unwrap();
+        assert!(
+            (floor_texel - (100.0 / 268_435_456.0f64).sqrt()).abs() < 2e-6,
+            "{floor_texel}"
+        );
+        assert_eq!(cap.charts_floored, 1);
+        // The wall keeps its 1 cm.
+        let wall = charts
+            .iter()
+            .position(|c| c.material == MaterialId(0))
+            .unwrap();
+        assert_eq!(r[wall].texel_m, 0.01);
+    }
+
+    #[test]
+    fn a_constant_quad_renders_its_value_in_every_texel() {
+        let p = [
+            DVec3::ZERO,
+            DVec3::new(1.0, 0.0, 0.0),
+            DVec3::new(1.0, 0.0, -1.0),
+            DVec3::new(0.0, 0.0, -1.0),
+        ];
+        let mut scene =
+            Scene::from_triangles(&p, &[[0, 1, 2], [0, 2, 3]], &[Vec3::splat(500.0); 4]);
+        scene.materials[0].base_color_factor = glam::Vec4::new(0.5, 0.5, 0.5, 1.0);
+        let chart = &build(&scene, &ChartSettings::default())[0];
+        for (quantity, linear) in [
+            (Quantity::Illuminance, 0.5),
+            (
+                Quantity::Luminance,
+                0.5 * 500.0 / std::f32::consts::PI / 1000.0,
+            ),
+        ] {
+            let settings = TextureSettings {
+                quantity,
+                ..TextureSettings::default()
+            };
+            let tonemap = ToneMap {
+                operator: crate::tonemap::Operator::Linear,
+                quantity,
+                white: 1000.0,
+                log_average: None,
+            };
+            let r = Resolution::of(chart, 0.01);
+            assert_eq!((r.width, r.height), (100, 100));
+            let t = render(&scene, chart, &r, &tonemap, &settings);
+            let want = crate::shading::linear_to_srgb(linear) * 255.0;
+            assert!(t.covered.iter().all(|&c| c));
+            assert!(
+                t.texels.iter().all(|v| (v.x - want).abs() < 1e-3),
+                "want {want}"
+            );
+        }
+    }
 
     #[test]
     fn hammersley_offsets_are_stratified() {

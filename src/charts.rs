@@ -11,7 +11,13 @@
 //! plane, the axes of the smallest bounding rectangle (rotating calipers on the convex hull), which
 //! packs better than arbitrary axes.
 //!
-//! Guarantees: every triangle belongs to exactly one chart; every member's normal is within the
+//! A chart too large for one atlas is cut into tiles in its plane ([`tile`]): rectangles of the
+//! chart's rectangle, each a chart of its own. A triangle crossing a tile border belongs to every
+//! tile it overlaps; each tile's texture covers only its rectangle, and the writers clip such
+//! triangles at the border ([`clip_to_rect`]), which is exact because plane coordinates are
+//! linear in position.
+//!
+//! Guarantees of [`build`]: every triangle belongs to exactly one chart; every member's normal is within the
 //! angle of its chart's direction; no two members' projections overlap; a chart's plane
 //! coordinates are linear in position ([`Projection::plane`]), so any re-triangulation inside a
 //! chart maps exactly.
@@ -89,8 +95,12 @@ pub struct Chart {
     pub projection: Projection,
     /// Bounding rectangle of the projected triangles; its `min` is at the plane origin.
     pub rect: Rect,
-    /// Surface area of the members, m².
+    /// Surface area of the members (within `rect`, for a tile), m².
     pub area: f64,
+    /// The stage-1 chart this is a tile of; its own id when it was not tiled.
+    pub source: ChartId,
+    /// For a tile, its column and row in its chart's tile grid.
+    pub tile: Option<(u32, u32)>,
 }
 
 /// Stage 1: all charts of a scene.
@@ -135,6 +145,8 @@ pub fn build(scene: &Scene, settings: &ChartSettings) -> Vec<Chart> {
             let (projection, rect) = fit_plane(scene, &geometry, &triangles);
             Chart {
                 id: ChartId(i as u32),
+                source: ChartId(i as u32),
+                tile: None,
                 material: scene.triangles[triangles[0] as usize].material,
                 area: triangles.iter().map(|&t| geometry.area[t as usize]).sum(),
                 triangles,
@@ -570,6 +582,106 @@ fn min_area_angle(hull: &[DVec2]) -> f64 {
     best.1
 }
 
+/// Cuts a chart into a grid of tiles whose textures have at most `max_side` texels per side at
+/// `texel_m` metres per texel. Tiles keep the chart's projection; their ids are placeholders
+/// (the caller numbers the final chart list) and their `source` is the chart's.
+pub fn tile(scene: &Scene, chart: &Chart, texel_m: f64, max_side: u32) -> Vec<Chart> {
+    let size = chart.rect.size();
+    let side = max_side as f64 * texel_m;
+    let (nx, ny) = (
+        (size.x / side).ceil().max(1.0) as u32,
+        (size.y / side).ceil().max(1.0) as u32,
+    );
+    let projected = projected(scene, chart);
+    let mut tiles = Vec::with_capacity((nx * ny) as usize);
+    for j in 0..ny {
+        for i in 0..nx {
+            let min = chart.rect.min + DVec2::new(i as f64 * side, j as f64 * side);
+            let rect = Rect {
+                min,
+                max: (min + DVec2::splat(side)).min(chart.rect.max),
+            };
+            let mut triangles = Vec::new();
+            let mut area = 0.0;
+            for (&t, p) in chart.triangles.iter().zip(&projected) {
+                let clipped = clip_to_rect(p, &rect);
+                if clipped.len() >= 3 {
+                    let plane_area = polygon_area(&clipped);
+                    if plane_area > 0.0 {
+                        let cos = triangle_normal(scene, t).dot(chart.projection.normal);
+                        area += plane_area / cos;
+                        triangles.push(t);
+                    }
+                }
+            }
+            if !triangles.is_empty() {
+                tiles.push(Chart {
+                    id: chart.id,
+                    material: chart.material,
+                    triangles,
+                    projection: chart.projection,
+                    rect,
+                    area,
+                    source: chart.source,
+                    tile: Some((i, j)),
+                });
+            }
+        }
+    }
+    tiles
+}
+
+fn triangle_normal(scene: &Scene, t: u32) -> DVec3 {
+    let [a, b, c] = scene.triangles[t as usize]
+        .vertices
+        .map(|v| scene.vertices.position[v as usize].as_dvec3());
+    (b - a).cross(c - a).normalize()
+}
+
+/// The part of a counter-clockwise polygon inside a rectangle (Sutherland–Hodgman), as a
+/// counter-clockwise polygon; fewer than three points when nothing is inside.
+pub fn clip_to_rect(polygon: &[DVec2], rect: &Rect) -> Vec<DVec2> {
+    let mut out: Vec<DVec2> = polygon.to_vec();
+    // Each boundary as (axis, bound, keep-below).
+    for (axis, bound, below) in [
+        (0, rect.min.x, false),
+        (0, rect.max.x, true),
+        (1, rect.min.y, false),
+        (1, rect.max.y, true),
+    ] {
+        let input = std::mem::take(&mut out);
+        let inside = |p: &DVec2| {
+            if below {
+                p[axis] <= bound
+            } else {
+                p[axis] >= bound
+            }
+        };
+        for k in 0..input.len() {
+            let (a, b) = (input[k], input[(k + 1) % input.len()]);
+            if inside(&a) {
+                out.push(a);
+            }
+            if inside(&a) != inside(&b) {
+                let t = (bound - a[axis]) / (b[axis] - a[axis]);
+                out.push(a + (b - a) * t);
+            }
+        }
+        if out.is_empty() {
+            break;
+        }
+    }
+    out
+}
+
+/// Signed area of a polygon (positive when counter-clockwise).
+fn polygon_area(polygon: &[DVec2]) -> f64 {
+    let n = polygon.len();
+    0.5 * (0..n)
+        .map(|k| polygon[k].perp_dot(polygon[(k + 1) % n]))
+        .sum::<f64>()
+}
+
 /// Per-vertex plane coordinates of a chart's triangles, for stages that rasterise them.
 pub fn projected(scene: &Scene, chart: &Chart) -> Vec<[DVec2; 3]> {
     chart
@@ -654,6 +766,51 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn tiles_cover_the_chart_exactly() {
+        // A 1 × 1 m chart at 1 cm per texel, at most 30 texels per tile: 4 × 4 tiles.
+        let s = grid(3, true);
+        let chart = &build(&s, &ChartSettings::default())[0];
+        let tiles = tile(&s, chart, 0.01, 30);
+        assert_eq!(tiles.len(), 16);
+        let area: f64 = tiles.iter().map(|t| t.area).sum();
+        assert!((area - 1.0).abs() < 1e-9, "{area}");
+        for t in &tiles {
+            let size = t.rect.size();
+            assert!(size.x <= 0.3 + 1e-12 && size.y <= 0.3 + 1e-12);
+            assert_eq!(t.source, chart.id);
+        }
+        // Every triangle lies in at least one tile.
+        let mut seen: Vec<u32> = tiles
+            .iter()
+            .flat_map(|t| t.triangles.iter().copied())
+            .collect();
+        seen.sort();
+        seen.dedup();
+        assert_eq!(seen.len(), chart.triangles.len());
+    }
+
+    #[test]
+    fn clipping_a_triangle_to_a_rectangle() {
+        let tri = [DVec2::ZERO, DVec2::new(2.0, 0.0), DVec2::new(0.0, 2.0)];
+        let rect = Rect {
+            min: DVec2::ZERO,
+            max: DVec2::ONE,
+        };
+        // The unit square minus nothing: the triangle covers all of it but the corner beyond x+y=2.
+        assert!((polygon_area(&clip_to_rect(&tri, &rect)) - 1.0).abs() < 1e-12);
+        let away = Rect {
+            min: DVec2::new(1.5, 1.5),
+            max: DVec2::new(3.0, 3.0),
+        };
+        assert!(clip_to_rect(&tri, &away).len() < 3);
+        let half = Rect {
+            min: DVec2::new(0.0, 0.0),
+            max: DVec2::new(1.0, 3.0),
+        };
+        assert!((polygon_area(&clip_to_rect(&tri, &half)) - 1.5).abs() < 1e-12);
     }
 
     #[test]

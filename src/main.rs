@@ -69,6 +69,9 @@ struct BakeArgs {
     /// Largest atlas side, texels (a power of two).
     #[arg(long, default_value_t = lumatlas::settings::DEFAULT_ATLAS_SIZE)]
     atlas_size: u32,
+    /// Gutter texels on each side of a chart in an atlas.
+    #[arg(long, default_value_t = lumatlas::settings::DEFAULT_PADDING)]
+    padding: u32,
 }
 
 fn parse_white(s: &str) -> Result<White, String> {
@@ -117,6 +120,11 @@ impl BakeArgs {
             self.atlas_size.is_power_of_two() && (16..=16384).contains(&self.atlas_size),
             "must be a power of two from 16 to 16384",
         )?;
+        check_range(
+            "--padding",
+            4 * self.padding < self.atlas_size,
+            "must leave at least half the atlas side for charts",
+        )?;
         Ok(Settings {
             input,
             charts: ChartSettings {
@@ -138,6 +146,7 @@ impl BakeArgs {
             atlas: AtlasSettings {
                 atlases: self.atlases,
                 atlas_size: self.atlas_size,
+                padding: self.padding,
             },
         })
     }

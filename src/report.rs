@@ -24,7 +24,10 @@ pub struct Report {
     pub input: String,
     pub triangles_in: usize,
     pub vertices_in: usize,
+    /// Charts after tiling (a tile counts as a chart).
     pub charts: usize,
+    /// Stage-1 charts too large for an atlas, cut into tiles.
+    pub charts_tiled: usize,
     /// Texels of all chart textures at stage 2.
     pub texels_full: u64,
     /// Texels after stage 3.
@@ -81,6 +84,17 @@ pub fn build(
         triangles_in: scene.triangles.len(),
         vertices_in: scene.vertices.len(),
         charts: baked.charts.len(),
+        charts_tiled: {
+            let mut sources: Vec<u32> = baked
+                .charts
+                .iter()
+                .filter(|c| c.tile.is_some())
+                .map(|c| c.source.0)
+                .collect();
+            sources.sort_unstable();
+            sources.dedup();
+            sources.len()
+        },
         texels_full: baked.resolutions.iter().map(|r| r.texels()).sum(),
         texels_compressed: baked
             .compressed

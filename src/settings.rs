@@ -11,6 +11,8 @@ use crate::tonemap::TonemapSettings;
 pub const DEFAULT_ATLASES: u32 = 16;
 /// Default of [`AtlasSettings::atlas_size`].
 pub const DEFAULT_ATLAS_SIZE: u32 = 2048;
+/// Default of [`AtlasSettings::padding`].
+pub const DEFAULT_PADDING: u32 = 2;
 
 /// The atlas budget. Stage 2 already needs it: its resolution caps are relative to it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -19,6 +21,15 @@ pub struct AtlasSettings {
     pub atlases: u32,
     /// Largest atlas side, texels (a power of two). Default: 2048.
     pub atlas_size: u32,
+    /// Texels of gutter on each side of a chart's rectangle. Default: 2.
+    pub padding: u32,
+}
+
+impl AtlasSettings {
+    /// The largest chart texture side that fits an atlas with its padding.
+    pub fn max_chart_side(&self) -> u32 {
+        self.atlas_size.saturating_sub(2 * self.padding).max(1)
+    }
 }
 
 impl Default for AtlasSettings {
@@ -26,6 +37,7 @@ impl Default for AtlasSettings {
         AtlasSettings {
             atlases: DEFAULT_ATLASES,
             atlas_size: DEFAULT_ATLAS_SIZE,
+            padding: DEFAULT_PADDING,
         }
     }
 }

@@ -136,3 +136,86 @@ fn cabin_size_follows_the_triangle_target() {
         );
     }
 }
+
+#[test]
+fn bake_prints_its_stages_and_writes_the_report() {
+    let dir = temp("room-bake");
+    let out = lumatlas(&[
+        "bake",
+        repo("samples/room.glb").to_str().unwrap(),
+        "-o",
+        dir.to_str().unwrap(),
+        "-v",
+    ]);
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert!(out.status.success(), "{stderr}");
+    for stage in [
+        "load:",
+        "charts:",
+        "tonemap:",
+        "chart textures:",
+        "compress:",
+        "report:",
+    ] {
+        assert!(
+            stderr.lines().any(|l| l.starts_with(stage)),
+            "no {stage:?} line in\n{stderr}"
+        );
+    }
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("report.json")).unwrap()).unwrap();
+    for key in [
+        "triangles_in",
+        "charts",
+        "texels_full",
+        "texels_compressed",
+        "chart_sizes",
+        "tonemap",
+        "timings_s",
+        "peak_rss_bytes",
+    ] {
+        assert!(report.get(key).is_some(), "report.json lacks {key}");
+    }
+    assert_eq!(report["triangles_in"], 100_867);
+    assert!(report["charts"].as_u64().unwrap() >= 40);
+    assert!(report["texels_compressed"].as_u64() <= report["texels_full"].as_u64());
+    assert_eq!(report["tonemap"]["operator"], "linear");
+    for stage in ["load", "charts", "tonemap", "chart_textures", "compress"] {
+        assert!(
+            report["timings_s"][stage].as_f64().is_some(),
+            "no timing for {stage}"
+        );
+    }
+    let buckets: u64 = report["chart_sizes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| b["charts"].as_u64().unwrap())
+        .sum();
+    assert_eq!(Some(buckets), report["charts"].as_u64());
+}
+
+#[test]
+fn bake_refuses_bad_options_before_reading() {
+    let out = lumatlas(&[
+        "bake",
+        "nothing.glb",
+        "-o",
+        temp("x").to_str().unwrap(),
+        "--atlas-size",
+        "1000",
+    ]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(String::from_utf8(out.stderr)
+        .unwrap()
+        .contains("--atlas-size must be a power of two"));
+    let out = lumatlas(&[
+        "bake",
+        "nothing.glb",
+        "-o",
+        temp("x").to_str().unwrap(),
+        "--white",
+        "bright",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+}
