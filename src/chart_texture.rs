@@ -64,7 +64,7 @@ pub struct Resolution {
 }
 
 impl Resolution {
-    fn of(chart: &Chart, texel_m: f64) -> Resolution {
+    pub fn of(chart: &Chart, texel_m: f64) -> Resolution {
         let size = chart.rect.size();
         let side = |len: f64| ((len / texel_m).ceil() as u32).max(1);
         Resolution {
@@ -194,7 +194,36 @@ pub fn sample_offsets(n: u32) -> Vec<DVec2> {
         .collect()
 }
 
-/// Renders one chart's texture.
+/// The mean linear quantity per texel of a chart at a resolution, and whether any sample hit it
+/// (same pixel contract as [`ChartTexture`], but linear values). Stage 5 bakes with it too.
+pub fn render_linear(
+    scene: &Scene,
+    chart: &Chart,
+    resolution: &Resolution,
+    jitter: u32,
+    what: Quantity,
+) -> (Vec<Vec3>, Vec<bool>) {
+    let (w, h) = (resolution.width as usize, resolution.height as usize);
+    let mut sum = vec![Vec3::ZERO; w * h];
+    let mut count = vec![0u32; w * h];
+    let offsets = sample_offsets(jitter.max(1));
+    let scale = 1.0 / resolution.texel_m;
+    for (&t, corners) in chart.triangles.iter().zip(charts::projected(scene, chart)) {
+        let p = corners.map(|c| (c - chart.rect.min) * scale);
+        rasterise(&p, w, h, &offsets, |texel, b| {
+            sum[texel] += quantity(scene, t, b, what);
+            count[texel] += 1;
+        });
+    }
+    let mean = sum
+        .iter()
+        .zip(&count)
+        .map(|(s, &n)| if n > 0 { *s / n as f32 } else { Vec3::ZERO })
+        .collect();
+    (mean, count.iter().map(|&n| n > 0).collect())
+}
+
+/// Renders one chart's stage-2 texture.
 pub fn render(
     scene: &Scene,
     chart: &Chart,
@@ -202,34 +231,18 @@ pub fn render(
     tonemap: &ToneMap,
     settings: &TextureSettings,
 ) -> ChartTexture {
-    let (w, h) = (resolution.width as usize, resolution.height as usize);
-    let mut sum = vec![Vec3::ZERO; w * h];
-    let mut count = vec![0u32; w * h];
-    let offsets = sample_offsets(settings.jitter.max(1));
-    let scale = 1.0 / resolution.texel_m;
-    for (&t, corners) in chart.triangles.iter().zip(charts::projected(scene, chart)) {
-        let p = corners.map(|c| (c - chart.rect.min) * scale);
-        rasterise(&p, w, h, &offsets, |texel, b| {
-            sum[texel] += quantity(scene, t, b, settings.quantity);
-            count[texel] += 1;
-        });
-    }
-    let texels = sum
+    let (mean, covered) =
+        render_linear(scene, chart, resolution, settings.jitter, settings.quantity);
+    let texels = mean
         .iter()
-        .zip(&count)
-        .map(|(s, &n)| {
-            if n > 0 {
-                tonemap.display(*s / n as f32)
-            } else {
-                Vec3::ZERO
-            }
-        })
+        .zip(&covered)
+        .map(|(m, &c)| if c { tonemap.display(*m) } else { Vec3::ZERO })
         .collect();
     ChartTexture {
         width: resolution.width,
         height: resolution.height,
         texels,
-        covered: count.iter().map(|&n| n > 0).collect(),
+        covered,
     }
 }
 

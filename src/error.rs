@@ -208,3 +208,19 @@ impl SampleError {
         }
     }
 }
+
+/// Errors of a bake after loading.
+#[derive(Debug, thiserror::Error)]
+pub enum BakeError {
+    #[error(transparent)]
+    Budget(#[from] crate::layout::LayoutError),
+    #[error("cannot write {path}: {message}")]
+    Write { path: PathBuf, message: String },
+}
+
+impl BakeError {
+    /// Whose fault this is: the budget is the caller's choice, and so is the output folder.
+    pub fn kind(&self) -> ErrorKind {
+        ErrorKind::Caller
+    }
+}

@@ -11,9 +11,10 @@ use lumatlas::compress::CompressSettings;
 use lumatlas::error::ErrorKind;
 use lumatlas::scene::{LoadOptions, MissingIlluminance};
 use lumatlas::settings::AtlasSettings;
+use lumatlas::settings::OutputSettings;
 use lumatlas::shading::Quantity;
 use lumatlas::tonemap::{Operator, TonemapSettings, White};
-use lumatlas::Settings;
+use lumatlas::{AtlasId, BakeError, Settings};
 
 #[derive(Parser)]
 #[command(
@@ -72,6 +73,9 @@ struct BakeArgs {
     /// Gutter texels on each side of a chart in an atlas.
     #[arg(long, default_value_t = lumatlas::settings::DEFAULT_PADDING)]
     padding: u32,
+    /// Also write atlas_NN.exr with the linear quantity.
+    #[arg(long)]
+    hdr: bool,
 }
 
 fn parse_white(s: &str) -> Result<White, String> {
@@ -148,6 +152,7 @@ impl BakeArgs {
                 atlas_size: self.atlas_size,
                 padding: self.padding,
             },
+            output: OutputSettings { hdr: self.hdr },
         })
     }
 }
@@ -213,6 +218,55 @@ impl InputArgs {
     }
 }
 
+/// `-v`: stage lines on standard error and a progress bar while baking.
+struct Verbose {
+    on: bool,
+    bar: std::sync::OnceLock<indicatif::ProgressBar>,
+}
+
+impl Verbose {
+    fn line(&self, line: &str) {
+        if self.on {
+            match self.bar.get() {
+                Some(bar) if !bar.is_finished() => bar.println(line),
+                _ => eprintln!("{line}"),
+            }
+        }
+    }
+}
+
+impl lumatlas::Observer for Verbose {
+    fn stage(&self, line: &str) {
+        if let Some(bar) = self.bar.get() {
+            bar.finish_and_clear();
+        }
+        self.line(line);
+    }
+
+    fn baking(&self, charts: u64) {
+        if self.on {
+            let bar = indicatif::ProgressBar::new(charts).with_style(
+                indicatif::ProgressStyle::with_template(
+                    "bake: {bar:40} {pos}/{len} charts, {eta} left",
+                )
+                .expect("a valid template"),
+            );
+            let _ = self.bar.set(bar);
+        }
+    }
+
+    fn baked_one(&self) {
+        if let Some(bar) = self.bar.get() {
+            bar.inc(1);
+        }
+    }
+}
+
+/// The name of atlas `id` with an extension.
+fn atlas_file(id: AtlasId, extension: &str) -> String {
+    format!("atlas_{:02}.{extension}", id.0)
+}
+
 fn bake(input: &Path, output: &Path, verbose: bool, settings: &Settings) -> Result<(), Failure> {
     let caller = |what: &str, e: std::io::Error| Failure {
         kind: ErrorKind::Caller,
@@ -222,15 +276,14 @@ fn bake(input: &Path, output: &Path, verbose: bool, settings: &Settings) -> Resu
         ),
     };
     std::fs::create_dir_all(output).map_err(|e| caller("", e))?;
-    let log = |line: &str| {
-        if verbose {
-            eprintln!("{line}");
-        }
+    let observer = Verbose {
+        on: verbose,
+        bar: std::sync::OnceLock::new(),
     };
     let start = Instant::now();
     let scene = lumatlas::scene::load(input, &settings.input).map_err(|e| (e.kind(), e))?;
     let load_s = start.elapsed().as_secs_f64();
-    log(&format!(
+    observer.line(&format!(
         "load: {} triangles, {} vertices, {} materials ({load_s:.2} s)",
         scene.triangles.len(),
         scene.vertices.len(),
@@ -239,11 +292,35 @@ fn bake(input: &Path, output: &Path, verbose: bool, settings: &Settings) -> Resu
     for warning in scene.warnings.lines() {
         eprintln!("lumatlas: warning: {warning}");
     }
-    let baked = lumatlas::bake(&scene, settings, &log);
+    let hdr = settings.output.hdr;
+    let mut tonemap = None;
+    let mut sink = |id: AtlasId, image: &lumatlas::raster::AtlasImage| -> Result<(), BakeError> {
+        let tonemap = *tonemap.get_or_insert_with(|| {
+            lumatlas::tonemap::compute(&scene, settings.texture.quantity, &settings.tonemap)
+        });
+        let png = output.join(atlas_file(id, "png"));
+        lumatlas::raster::write_png(&png, image, &tonemap).map_err(|e| BakeError::Write {
+            path: png.clone(),
+            message: e.to_string(),
+        })?;
+        if hdr {
+            let exr = output.join(atlas_file(id, "exr"));
+            lumatlas::raster::write_exr(&exr, image).map_err(|e| BakeError::Write {
+                path: exr.clone(),
+                message: e.to_string(),
+            })?;
+        }
+        Ok(())
+    };
+    let baked =
+        lumatlas::bake(&scene, settings, &observer, &mut sink).map_err(|e| (e.kind(), e))?;
     let timings = [("load".to_string(), load_s)].into_iter().collect();
-    let report = lumatlas::report::build(input, &scene, &baked, timings);
+    let files: Vec<String> = (0..baked.layout.atlases.len())
+        .map(|i| atlas_file(AtlasId(i as u32), "png"))
+        .collect();
+    let report = lumatlas::report::build(input, &scene, &baked, &files, timings);
     lumatlas::report::write(output, &report).map_err(|e| caller("report.json", e))?;
-    log(&format!("report: {}", output.join("report.json").display()));
+    observer.line(&format!("report: {}", output.join("report.json").display()));
     Ok(())
 }
 

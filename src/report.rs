@@ -18,6 +18,23 @@ pub struct SizeBucket {
     pub charts: usize,
 }
 
+/// One atlas in the report.
+#[derive(Clone, Debug, Serialize)]
+pub struct AtlasReport {
+    pub file: String,
+    pub width: u32,
+    pub height: u32,
+    pub charts: usize,
+    /// Texels of the padded chart rectangles over the atlas's texels.
+    pub efficiency: f64,
+    /// Texels covered by chart triangles over the atlas's texels.
+    pub useful: f64,
+    /// Effective metres per texel: the area-weighted mean over the atlas's charts.
+    pub texel_size_m: f64,
+    /// The factor this atlas's textures were scaled by.
+    pub scale: f64,
+}
+
 /// The report of one bake.
 #[derive(Clone, Debug, Serialize)]
 pub struct Report {
@@ -36,6 +53,11 @@ pub struct Report {
     /// (max_side/2, max_side], max_side a power of two; the 16 bucket also counts anything smaller.
     pub chart_sizes: Vec<SizeBucket>,
     pub resolution_cap: CapReport,
+    /// The common factor chart textures were scaled by to fit the budget (1: not scaled).
+    pub scale_factor: f64,
+    /// The group budget A the bisection settled on, texels.
+    pub group_budget: u64,
+    pub atlases: Vec<AtlasReport>,
     pub tonemap: ToneMap,
     /// Recoverable oddities of the input, by kind (only non-zero counts).
     pub warnings: BTreeMap<String, usize>,
@@ -45,11 +67,12 @@ pub struct Report {
     pub peak_rss_bytes: u64,
 }
 
-/// Builds the report of a bake.
+/// Builds the report of a bake; `files` names the atlas images, in atlas order.
 pub fn build(
     input: &Path,
     scene: &Scene,
     baked: &Baked,
+    files: &[String],
     mut timings_s: BTreeMap<String, f64>,
 ) -> Report {
     timings_s.extend(baked.timings_s.iter().map(|(k, v)| (k.clone(), *v)));
@@ -103,6 +126,33 @@ pub fn build(
             .sum(),
         chart_sizes,
         resolution_cap: baked.caps,
+        scale_factor: baked.layout.scale_factor,
+        group_budget: baked.layout.group_budget,
+        atlases: baked
+            .layout
+            .atlases
+            .iter()
+            .zip(files)
+            .zip(&baked.useful)
+            .map(|((a, file), &useful)| {
+                let area: f64 = a.charts.iter().map(|c| baked.charts[c.chart].area).sum();
+                let texel: f64 = a
+                    .charts
+                    .iter()
+                    .map(|c| baked.charts[c.chart].area * c.texel_m)
+                    .sum();
+                AtlasReport {
+                    file: file.clone(),
+                    width: a.width,
+                    height: a.height,
+                    charts: a.charts.len(),
+                    efficiency: a.efficiency(baked.layout_padding),
+                    useful,
+                    texel_size_m: texel / area.max(f64::MIN_POSITIVE),
+                    scale: a.scale,
+                }
+            })
+            .collect(),
         tonemap: baked.tonemap,
         warnings,
         timings_s,

@@ -42,6 +42,13 @@ impl Default for AtlasSettings {
     }
 }
 
+/// What is written besides the PNG atlases.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct OutputSettings {
+    /// Also write `atlas_NN.exr` with the linear quantity. Default: false.
+    pub hdr: bool,
+}
+
 /// All options of a run.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Settings {
@@ -57,4 +64,6 @@ pub struct Settings {
     pub compress: CompressSettings,
     /// Stages 4–5 (and the stage-2 caps).
     pub atlas: AtlasSettings,
+    /// Output files.
+    pub output: OutputSettings,
 }

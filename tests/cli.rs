@@ -146,6 +146,7 @@ fn bake_prints_its_stages_and_writes_the_report() {
         "-o",
         dir.to_str().unwrap(),
         "-v",
+        "--hdr",
     ]);
     let stderr = String::from_utf8(out.stderr).unwrap();
     assert!(out.status.success(), "{stderr}");
@@ -186,6 +187,35 @@ fn bake_prints_its_stages_and_writes_the_report() {
             "no timing for {stage}"
         );
     }
+    // The default budget holds the room at full (compressed) resolution in the atlases it needs.
+    assert_eq!(report["scale_factor"], 1.0);
+    let atlases = report["atlases"].as_array().unwrap();
+    assert!(!atlases.is_empty() && atlases.len() < 16);
+    for a in atlases {
+        for key in [
+            "file",
+            "width",
+            "height",
+            "charts",
+            "efficiency",
+            "useful",
+            "texel_size_m",
+        ] {
+            assert!(a.get(key).is_some(), "atlas lacks {key}");
+        }
+        let file = a["file"].as_str().unwrap();
+        let png = image::open(dir.join(file)).unwrap();
+        assert_eq!(png.color(), image::ColorType::Rgb8);
+        assert_eq!(
+            (png.width() as u64, png.height() as u64),
+            (a["width"].as_u64().unwrap(), a["height"].as_u64().unwrap())
+        );
+        assert!(png.width().is_power_of_two() && png.height().is_power_of_two());
+        assert!(
+            dir.join(file.replace(".png", ".exr")).exists(),
+            "--hdr writes {file} as EXR too"
+        );
+    }
     let buckets: u64 = report["chart_sizes"]
         .as_array()
         .unwrap()
@@ -218,4 +248,55 @@ fn bake_refuses_bad_options_before_reading() {
         "bright",
     ]);
     assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn a_small_budget_scales_the_room_into_two_small_atlases() {
+    let dir = temp("room-small");
+    let out = lumatlas(&[
+        "bake",
+        repo("samples/room.glb").to_str().unwrap(),
+        "-o",
+        dir.to_str().unwrap(),
+        "--atlases",
+        "2",
+        "--atlas-size",
+        "512",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("report.json")).unwrap()).unwrap();
+    assert!(report["scale_factor"].as_f64().unwrap() < 1.0);
+    let atlases = report["atlases"].as_array().unwrap();
+    assert!(atlases.len() <= 2);
+    for a in atlases {
+        assert!(a["width"].as_u64().unwrap() <= 512 && a["height"].as_u64().unwrap() <= 512);
+        assert!(a["efficiency"].as_f64().unwrap() >= 0.85, "{a}");
+    }
+}
+
+#[test]
+fn an_impossible_budget_fails_with_the_numbers() {
+    let dir = temp("room-tiny");
+    let out = lumatlas(&[
+        "bake",
+        repo("samples/room.glb").to_str().unwrap(),
+        "-o",
+        dir.to_str().unwrap(),
+        "--atlases",
+        "1",
+        "--atlas-size",
+        "64",
+    ]);
+    assert_eq!(out.status.code(), Some(3));
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        stderr.contains("1 atlases of 64×64 cannot hold the")
+            && stderr.contains("texels with padding"),
+        "{stderr}"
+    );
 }

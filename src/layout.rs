@@ -1,0 +1,341 @@
+//! Stage 4 and packing together: from compressed chart sizes to charts placed in atlases.
+//!
+//! Step 1 groups the padded compressed textures by the paper's bisection ([`crate::group`]),
+//! starting from one atlas's texels times [`PACKING_DENSITY`]. Step 2 fits the budget: when the
+//! groups need more than that, every texture side is scaled by one common factor (quality stays
+//! uniform across the scene, as the paper wants): the paper's budget gives it, and since padding
+//! does not scale, a bisection on the factor refines it to the largest whose scaled sizes still
+//! form at most N groups under the limit. Step 3 packs each
+//! group ([`crate::pack`]); a group whose texels fit but whose shapes do not pack shrinks its own
+//! factor in steps of [`SHRINK_STEP`] until it packs. No side goes below `min_size` (or its
+//! compressed size, if smaller); if N atlases cannot hold the charts even then, [`LayoutError`]
+//! gives the numbers.
+
+use crate::group;
+use crate::pack::{self, Placement};
+use crate::settings::AtlasSettings;
+
+/// A group that does not pack shrinks its factor by this much per try.
+pub const SHRINK_STEP: f64 = 0.97;
+/// The share of an atlas's texels a group may fill: MaxRects packs mixed chart sizes to about
+/// this density, so groups sized for it pack without shrinking (and meet the 85 % bar).
+pub const PACKING_DENSITY: f64 = 0.9;
+
+/// What stage 4 needs of a chart.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ChartSize {
+    /// Compressed texture size, texels.
+    pub width: u32,
+    pub height: u32,
+    /// Metres per texel at that size.
+    pub texel_m: f64,
+    /// Surface area, m² (weights the reported texel size).
+    pub area: f64,
+}
+
+/// One chart in an atlas.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Placed {
+    /// Index into the chart list.
+    pub chart: usize,
+    /// Final texture size, texels (padding excluded).
+    pub width: u32,
+    pub height: u32,
+    /// Metres per texel at the final size.
+    pub texel_m: f64,
+    /// Corner of the padded rectangle; the texture starts `padding` texels further in.
+    pub placement: Placement,
+}
+
+/// One atlas's layout.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AtlasLayout {
+    pub width: u32,
+    pub height: u32,
+    pub charts: Vec<Placed>,
+    /// The factor this atlas's textures were scaled by (the common one, or less).
+    pub scale: f64,
+}
+
+impl AtlasLayout {
+    /// Texels of the padded rectangles over the atlas's texels.
+    pub fn efficiency(&self, padding: u32) -> f64 {
+        let used: u64 = self
+            .charts
+            .iter()
+            .map(|c| (c.width + 2 * padding) as u64 * (c.height + 2 * padding) as u64)
+            .sum();
+        used as f64 / (self.width as u64 * self.height as u64) as f64
+    }
+}
+
+/// All atlases.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Layout {
+    pub atlases: Vec<AtlasLayout>,
+    /// The common scale factor (1 when everything fits at compressed resolution).
+    pub scale_factor: f64,
+    /// The group budget the bisection settled on, texels.
+    pub group_budget: u64,
+}
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum LayoutError {
+    #[error(
+        "{atlases} atlases of {size}×{size} cannot hold the {charts} charts even at the minimum \
+         size: they need {needed} texels with padding, the budget is {budget}"
+    )]
+    OverBudget {
+        charts: usize,
+        atlases: u32,
+        size: u32,
+        needed: u64,
+        budget: u64,
+    },
+}
+
+fn side(compressed: u32, factor: f64, min_size: u32) -> u32 {
+    let floor = compressed.min(min_size).max(1);
+    ((compressed as f64 * factor).round() as u32).clamp(floor, compressed.max(floor))
+}
+
+fn padded(c: &ChartSize, factor: f64, min_size: u32, padding: u32) -> (u32, u32) {
+    (
+        side(c.width, factor, min_size) + 2 * padding,
+        side(c.height, factor, min_size) + 2 * padding,
+    )
+}
+
+fn texels(size: (u32, u32)) -> u64 {
+    size.0 as u64 * size.1 as u64
+}
+
+/// Stage 4 and packing for all charts.
+pub fn layout(
+    sizes: &[ChartSize],
+    settings: &AtlasSettings,
+    min_size: u32,
+) -> Result<Layout, LayoutError> {
+    let (n, s, p) = (
+        settings.atlases as usize,
+        settings.atlas_size,
+        settings.padding,
+    );
+    let atlas_texels = texels((s, s));
+    let group_limit = (atlas_texels as f64 * PACKING_DENSITY) as u64;
+    let over_budget = || {
+        let needed: u64 = sizes
+            .iter()
+            .map(|c| texels(padded(c, 0.0, min_size, p)))
+            .sum();
+        LayoutError::OverBudget {
+            charts: sizes.len(),
+            atlases: settings.atlases,
+            size: s,
+            needed,
+            budget: atlas_texels * n as u64,
+        }
+    };
+    let minimum: u64 = sizes
+        .iter()
+        .map(|c| texels(padded(c, 0.0, min_size, p)))
+        .sum();
+    if minimum > atlas_texels * n as u64 {
+        return Err(over_budget());
+    }
+
+    // Step 1 - group by the paper's bisection on A, on padded compressed sizes, largest first.
+    let grouped = |f: f64| {
+        let scaled: Vec<u64> = sizes
+            .iter()
+            .map(|c| texels(padded(c, f, min_size, p)))
+            .collect();
+        let mut order: Vec<usize> = (0..sizes.len()).collect();
+        order.sort_by(|&a, &b| scaled[b].cmp(&scaled[a]).then(a.cmp(&b)));
+        let sorted: Vec<u64> = order.iter().map(|&i| scaled[i]).collect();
+        (order, sorted)
+    };
+    let (order, sorted) = grouped(1.0);
+    let solution = group::solve(&sorted, n, group_limit);
+    let mut groups: Vec<Vec<usize>> = solution
+        .groups
+        .iter()
+        .map(|g| g.iter().map(|&k| order[k]).collect())
+        .collect();
+
+    // Step 2 - one common factor. The paper's budget A gives sqrt(limit / A); padding does not
+    // scale, so the factor is then refined by a bisection on the factor itself: the largest one
+    // whose scaled sizes still form at most N groups under the limit.
+    let mut factor = 1.0;
+    if solution.budget > group_limit {
+        let feasible = |f: f64| {
+            let (order, sorted) = grouped(f);
+            let g = group::groups(&sorted, group_limit);
+            let fits = g.len() <= n
+                && g.iter()
+                    .all(|g| g.iter().map(|&k| sorted[k]).sum::<u64>() <= group_limit);
+            fits.then(|| {
+                g.iter()
+                    .map(|g| g.iter().map(|&k| order[k]).collect())
+                    .collect::<Vec<Vec<usize>>>()
+            })
+        };
+        let mut lo = (group_limit as f64 / solution.budget as f64).sqrt();
+        // Shrink until feasible (the minimum is feasible: checked above against the budget).
+        let mut best = loop {
+            if let Some(g) = feasible(lo) {
+                break g;
+            }
+            if lo < 1e-6 {
+                return Err(over_budget());
+            }
+            lo *= 0.9;
+        };
+        let mut hi = 1.0;
+        for _ in 0..40 {
+            if hi - lo < 1e-4 * hi {
+                break;
+            }
+            let mid = 0.5 * (lo + hi);
+            match feasible(mid) {
+                Some(g) => {
+                    lo = mid;
+                    best = g;
+                }
+                None => hi = mid,
+            }
+        }
+        factor = lo;
+        groups = best;
+    }
+    let group_texels = |g: &[usize], f: f64| -> u64 {
+        g.iter()
+            .map(|&i| texels(padded(&sizes[i], f, min_size, p)))
+            .sum()
+    };
+
+    // Step 3 - pack each group, shrinking its own factor while its shapes do not fit.
+    let mut atlases = Vec::with_capacity(groups.len());
+    for g in &groups {
+        let mut f = factor;
+        loop {
+            let rects: Vec<(u32, u32)> = g
+                .iter()
+                .map(|&i| padded(&sizes[i], f, min_size, p))
+                .collect();
+            if group_texels(g, f) <= atlas_texels {
+                if let Some(packing) = pack::pack(&rects, s) {
+                    let charts = g
+                        .iter()
+                        .zip(&packing.placements)
+                        .zip(&rects)
+                        .map(|((&i, &placement), &(w, h))| {
+                            let (w, h) = (w - 2 * p, h - 2 * p);
+                            let c = &sizes[i];
+                            // The texture must cover the chart: the coarser of the two axes.
+                            let texel_m = (c.texel_m * c.width as f64 / w as f64)
+                                .max(c.texel_m * c.height as f64 / h as f64);
+                            Placed {
+                                chart: i,
+                                width: w,
+                                height: h,
+                                texel_m,
+                                placement,
+                            }
+                        })
+                        .collect();
+                    atlases.push(AtlasLayout {
+                        width: packing.width,
+                        height: packing.height,
+                        charts,
+                        scale: f,
+                    });
+                    break;
+                }
+            }
+            let at_minimum = g
+                .iter()
+                .all(|&i| padded(&sizes[i], f, min_size, p) == padded(&sizes[i], 0.0, min_size, p));
+            if at_minimum {
+                return Err(over_budget());
+            }
+            f *= SHRINK_STEP;
+        }
+    }
+    Ok(Layout {
+        atlases,
+        scale_factor: factor,
+        group_budget: solution.budget,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn chart(w: u32, h: u32) -> ChartSize {
+        ChartSize {
+            width: w,
+            height: h,
+            texel_m: 0.01,
+            area: 1.0,
+        }
+    }
+
+    const SMALL: AtlasSettings = AtlasSettings {
+        atlases: 2,
+        atlas_size: 256,
+        padding: 2,
+    };
+
+    #[test]
+    fn what_fits_is_not_scaled_and_uses_few_atlases() {
+        let sizes = vec![chart(60, 60); 4];
+        let l = layout(&sizes, &SMALL, 16).unwrap();
+        assert_eq!(l.scale_factor, 1.0);
+        assert_eq!(l.atlases.len(), 1);
+        assert_eq!((l.atlases[0].width, l.atlases[0].height), (128, 128));
+        assert!(l.atlases[0]
+            .charts
+            .iter()
+            .all(|c| c.width == 60 && c.texel_m == 0.01));
+    }
+
+    #[test]
+    fn too_much_is_scaled_uniformly_into_n_atlases() {
+        // 40 charts of 100² texels (plus padding) into 2 atlases of 256²: about a quarter each.
+        let sizes = vec![chart(100, 100); 40];
+        let l = layout(&sizes, &SMALL, 16).unwrap();
+        assert_eq!(l.atlases.len(), 2);
+        assert!(
+            l.scale_factor < 0.6 && l.scale_factor > 0.3,
+            "{}",
+            l.scale_factor
+        );
+        for a in &l.atlases {
+            assert!(a.width <= 256 && a.height <= 256);
+            let sides: Vec<u32> = a.charts.iter().map(|c| c.width).collect();
+            assert!(sides.iter().all(|&w| w == sides[0]), "uniform: {sides:?}");
+            assert!(a.charts[0].texel_m > 0.01);
+        }
+        let total: usize = l.atlases.iter().map(|a| a.charts.len()).sum();
+        assert_eq!(total, 40);
+    }
+
+    #[test]
+    fn over_budget_even_at_the_minimum_is_an_error_with_numbers() {
+        let sizes = vec![chart(100, 100); 600];
+        let e = layout(&sizes, &SMALL, 16).unwrap_err();
+        assert_eq!(
+            e,
+            LayoutError::OverBudget {
+                charts: 600,
+                atlases: 2,
+                size: 256,
+                needed: 600 * 20 * 20,
+                budget: 2 * 256 * 256
+            }
+        );
+        assert!(e.to_string().contains("600 charts"));
+    }
+}
