@@ -16,7 +16,7 @@ use crate::pack::{self, Placement};
 use crate::settings::AtlasSettings;
 
 /// A group that does not pack shrinks its factor by this much per try.
-pub const SHRINK_STEP: f64 = 0.97;
+pub const SHRINK_STEP: f64 = 0.99;
 /// The share of an atlas's texels a group may fill: MaxRects packs mixed chart sizes to about
 /// this density, so groups sized for it pack without shrinking (and meet the 85 % bar).
 pub const PACKING_DENSITY: f64 = 0.9;

@@ -1,7 +1,8 @@
 //! Stage 5a — packing: a group's padded chart rectangles into the smallest power-of-two atlas.
 //!
 //! MaxRects with the best-short-side-fit rule and 90° rotation (Jylänki 2010, "A Thousand Ways to
-//! Pack the Bin"), rectangles inserted longest side first. The atlas is the first power-of-two
+//! Pack the Bin"), rectangles inserted longest side first; when that fails, other insertion
+//! orders and rules are tried before a bin is given up. The atlas is the first power-of-two
 //! size, at most the maximum side, in order of area (squarer first on ties) that holds them all.
 
 /// A placed rectangle: its corner in the atlas (texels, row 0 at the top) and whether it is
@@ -67,12 +68,54 @@ pub fn pack(sizes: &[(u32, u32)], max_side: u32) -> Option<Packing> {
     })
 }
 
-/// MaxRects best-short-side-fit into a `width × height` bin.
+/// Orders in which rectangles are inserted, tried in turn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Order {
+    LongestSide,
+    Area,
+    Perimeter,
+}
+
+/// Placement rules, tried in turn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Rule {
+    /// Best short side fit, then best long side fit.
+    ShortSide,
+    /// Best area fit, then best short side fit.
+    Area,
+    /// Lowest top edge, then leftmost (bottom-left, in image rows).
+    BottomLeft,
+}
+
+/// Packs into a `width × height` bin: MaxRects best-short-side-fit, longest side first; when that
+/// fails, the other insertion orders and rules (Jylänki's variants) before giving up.
 pub fn pack_into(sizes: &[(u32, u32)], width: u32, height: u32) -> Option<Vec<Placement>> {
-    let mut order: Vec<usize> = (0..sizes.len()).collect();
-    order.sort_by_key(|&i| {
+    for rule in [Rule::ShortSide, Rule::Area, Rule::BottomLeft] {
+        for order in [Order::LongestSide, Order::Area, Order::Perimeter] {
+            if let Some(p) = pack_with(sizes, width, height, order, rule) {
+                return Some(p);
+            }
+        }
+    }
+    None
+}
+
+fn pack_with(
+    sizes: &[(u32, u32)],
+    width: u32,
+    height: u32,
+    order: Order,
+    rule: Rule,
+) -> Option<Vec<Placement>> {
+    let mut sequence: Vec<usize> = (0..sizes.len()).collect();
+    sequence.sort_by_key(|&i| {
         let (w, h) = sizes[i];
-        (std::cmp::Reverse(w.max(h)), std::cmp::Reverse(w.min(h)), i)
+        let key = match order {
+            Order::LongestSide => w.max(h) as u64,
+            Order::Area => w as u64 * h as u64,
+            Order::Perimeter => w as u64 + h as u64,
+        };
+        (std::cmp::Reverse(key), std::cmp::Reverse(w.min(h)), i)
     });
     let mut free = vec![Free {
         x: 0,
@@ -88,18 +131,21 @@ pub fn pack_into(sizes: &[(u32, u32)], width: u32, height: u32) -> Option<Vec<Pl
         };
         sizes.len()
     ];
-    for i in order {
+    for i in sequence {
         let (w, h) = sizes[i];
-        // Best short side fit, then best long side fit, over both orientations.
-        let mut best: Option<((u32, u32), Free, bool)> = None;
+        let mut best: Option<((u64, u64), Free, bool)> = None;
         for f in &free {
             for (rw, rh, rotated) in [(w, h, false), (h, w, true)] {
                 if rotated && w == h {
                     continue;
                 }
                 if rw <= f.w && rh <= f.h {
-                    let (dw, dh) = (f.w - rw, f.h - rh);
-                    let score = (dw.min(dh), dw.max(dh));
+                    let (dw, dh) = ((f.w - rw) as u64, (f.h - rh) as u64);
+                    let score = match rule {
+                        Rule::ShortSide => (dw.min(dh), dw.max(dh)),
+                        Rule::Area => (f.w as u64 * f.h as u64 - rw as u64 * rh as u64, dw.min(dh)),
+                        Rule::BottomLeft => ((f.y + rh) as u64, f.x as u64),
+                    };
                     if best.is_none_or(|(s, _, _)| score < s) {
                         best = Some((
                             score,
