@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The whole test suite: formatting and lints, the Rust tests, and the Khronos glTF validator on
-# the committed samples and a generated cabin. Installs what it needs (see validate_gltf.sh).
+# The whole test suite: formatting and lints, the Rust tests, the Khronos glTF validator on the
+# samples and on a baked room, and the baked VRML rendered in a real VRML97 browser.
+# Installs what it needs (see validate_gltf.sh and render_vrml.sh).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -15,3 +16,9 @@ echo "== glTF validator on the samples"
 cabin="$(mktemp -d)/cabin.glb"
 cargo run --release --quiet -- sample cabin --triangles 100000 -o "$cabin"
 scripts/validate_gltf.sh --max-warnings 0 samples/cornell.glb samples/room.glb "$cabin"
+echo "== bake the room; validate its glTF; render its VRML in view3dscene"
+out="$(mktemp -d)"
+cargo run --release --quiet -- bake samples/room.glb -o "$out"
+scripts/validate_gltf.sh --max-warnings 0 "$out/scene.gltf"
+scripts/render_vrml.sh "$out" "$out/view3dscene.png"
+python3 scripts/check_image.py "$out/view3dscene.png"

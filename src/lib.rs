@@ -18,6 +18,7 @@ pub mod error;
 pub mod group;
 pub mod inspect;
 pub mod layout;
+pub mod output;
 pub mod pack;
 pub mod raster;
 pub mod report;
@@ -26,6 +27,7 @@ pub mod scene;
 pub mod settings;
 pub mod shading;
 pub mod tonemap;
+pub mod write;
 
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
@@ -496,5 +498,27 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_output_mesh_clips_tiles_and_keeps_the_surface() {
+        let scene = strip(0.02, |i| if i % 2 == 0 { 0.0 } else { 1000.0 });
+        let baked = bake(&scene, &settings(), &Quiet, &mut |_, _| Ok(())).unwrap();
+        assert!(baked.charts.iter().all(|c| c.tile.is_some()));
+        let mesh = output::build(&scene, &baked);
+        let mut area = 0.0f64;
+        for part in &mesh.parts {
+            for t in &part.triangles {
+                let [a, b, c] = t.map(|i| part.positions[i as usize].as_dvec3());
+                let n = (b - a).cross(c - a);
+                assert!(n.y > 0.0, "winding kept: {n:?} {a:?} {b:?} {c:?}");
+                area += 0.5 * n.length();
+            }
+            assert!(part
+                .uvs
+                .iter()
+                .all(|uv| (0.0..=1.0).contains(&uv.x) && (0.0..=1.0).contains(&uv.y)));
+        }
+        assert!((area - 15.0).abs() < 1e-3, "{area}");
     }
 }

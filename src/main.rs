@@ -314,11 +314,27 @@ fn bake(input: &Path, output: &Path, verbose: bool, settings: &Settings) -> Resu
     };
     let baked =
         lumatlas::bake(&scene, settings, &observer, &mut sink).map_err(|e| (e.kind(), e))?;
-    let timings = [("load".to_string(), load_s)].into_iter().collect();
     let files: Vec<String> = (0..baked.layout.atlases.len())
         .map(|i| atlas_file(AtlasId(i as u32), "png"))
         .collect();
-    let report = lumatlas::report::build(input, &scene, &baked, &files, timings);
+    let start = Instant::now();
+    let mesh = lumatlas::output::build(&scene, &baked);
+    let write_error = |e: lumatlas::write::WriteError| Failure {
+        kind: ErrorKind::Caller,
+        message: e.to_string(),
+    };
+    lumatlas::write::gltf::write(output, &mesh, &files).map_err(write_error)?;
+    lumatlas::write::vrml::write(output, &mesh, &files).map_err(write_error)?;
+    let write_s = start.elapsed().as_secs_f64();
+    observer.line(&format!(
+        "write: scene.gltf, scene.bin, scene.wrl with {} triangles ({write_s:.2} s)",
+        mesh.triangle_count()
+    ));
+    let timings = [("load".to_string(), load_s), ("write".to_string(), write_s)]
+        .into_iter()
+        .collect();
+    let mut report = lumatlas::report::build(input, &scene, &baked, &files, timings);
+    report.triangles_out = mesh.triangle_count();
     lumatlas::report::write(output, &report).map_err(|e| caller("report.json", e))?;
     observer.line(&format!("report: {}", output.join("report.json").display()));
     Ok(())

@@ -41,6 +41,8 @@ pub struct Report {
     pub input: String,
     pub triangles_in: usize,
     pub vertices_in: usize,
+    /// Triangles of the written scenes.
+    pub triangles_out: usize,
     /// Charts after tiling (a tile counts as a chart).
     pub charts: usize,
     /// Stage-1 charts too large for an atlas, cut into tiles.
@@ -106,6 +108,7 @@ pub fn build(
         input: input.display().to_string(),
         triangles_in: scene.triangles.len(),
         vertices_in: scene.vertices.len(),
+        triangles_out: 0,
         charts: baked.charts.len(),
         charts_tiled: {
             let mut sources: Vec<u32> = baked

@@ -1,0 +1,142 @@
+//! The mesh the writers write: per atlas (and per double-sidedness, which VRML and glTF set per
+//! shape or material), the charts' triangles with their atlas texture coordinates.
+//!
+//! Every chart gets its own vertices, so chart borders are texture seams. A tile's triangles are
+//! clipped to the tile's rectangle in the chart plane and re-triangulated as fans; the clipped
+//! points take positions by barycentric interpolation, exact because plane coordinates are
+//! linear in position. Texture coordinates follow glTF (origin at the image's top-left).
+
+use std::collections::HashMap;
+
+use glam::{DVec2, DVec3, Vec2, Vec3};
+
+use crate::charts::{self, Chart};
+use crate::layout::Placed;
+use crate::raster::atlas_uv;
+use crate::scene::Scene;
+use crate::{AtlasId, Baked};
+
+/// The writers' input.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OutputMesh {
+    /// World position of the local origin, metres (as [`Scene::origin`]).
+    pub origin: DVec3,
+    pub parts: Vec<Part>,
+}
+
+/// Triangles sharing one atlas and one double-sidedness.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Part {
+    pub atlas: AtlasId,
+    pub double_sided: bool,
+    /// Local positions (relative to [`OutputMesh::origin`]), metres.
+    pub positions: Vec<Vec3>,
+    /// Atlas texture coordinates, glTF convention.
+    pub uvs: Vec<Vec2>,
+    /// Counter-clockwise seen from the front.
+    pub triangles: Vec<[u32; 3]>,
+}
+
+impl OutputMesh {
+    pub fn triangle_count(&self) -> usize {
+        self.parts.iter().map(|p| p.triangles.len()).sum()
+    }
+}
+
+/// Builds the output mesh of a bake.
+pub fn build(scene: &Scene, baked: &Baked) -> OutputMesh {
+    let padding = baked.layout_padding;
+    let mut parts = Vec::new();
+    for (a, atlas) in baked.layout.atlases.iter().enumerate() {
+        let size = (atlas.width, atlas.height);
+        for double_sided in [false, true] {
+            let mut part = Part {
+                atlas: AtlasId(a as u32),
+                double_sided,
+                positions: Vec::new(),
+                uvs: Vec::new(),
+                triangles: Vec::new(),
+            };
+            for placed in &atlas.charts {
+                let chart = &baked.charts[placed.chart];
+                if scene.materials[chart.material.0 as usize].double_sided == double_sided {
+                    add_chart(scene, chart, placed, padding, size, &mut part);
+                }
+            }
+            if !part.triangles.is_empty() {
+                parts.push(part);
+            }
+        }
+    }
+    OutputMesh {
+        origin: scene.origin,
+        parts,
+    }
+}
+
+fn add_chart(
+    scene: &Scene,
+    chart: &Chart,
+    placed: &Placed,
+    padding: u32,
+    size: (u32, u32),
+    part: &mut Part,
+) {
+    let uv = |plane: DVec2| atlas_uv(placed, chart, padding, size, plane);
+    match chart.tile {
+        None => {
+            // Shared source vertices stay shared within the chart.
+            let mut index: HashMap<u32, u32> = HashMap::new();
+            for &t in &chart.triangles {
+                let ids = scene.triangles[t as usize].vertices.map(|v| {
+                    *index.entry(v).or_insert_with(|| {
+                        let p = scene.vertices.position[v as usize];
+                        part.positions.push(p);
+                        part.uvs.push(uv(chart.projection.plane(p.as_dvec3())));
+                        (part.positions.len() - 1) as u32
+                    })
+                });
+                part.triangles.push(ids);
+            }
+        }
+        Some(_) => {
+            for &t in &chart.triangles {
+                let corners = scene.triangles[t as usize]
+                    .vertices
+                    .map(|v| scene.vertices.position[v as usize].as_dvec3());
+                let plane = corners.map(|p| chart.projection.plane(p));
+                let mut polygon = charts::clip_to_rect(&plane, &chart.rect);
+                // A vertex on the border comes out twice: drop repeats (they make slivers).
+                let scale = 1e-6 * chart.rect.size().max_element();
+                polygon.dedup_by(|a, b| (*a - *b).length() <= scale);
+                while polygon.len() > 1
+                    && (polygon[0] - polygon[polygon.len() - 1]).length() <= scale
+                {
+                    polygon.pop();
+                }
+                if polygon.len() < 3 {
+                    continue;
+                }
+                let area = (plane[1] - plane[0]).perp_dot(plane[2] - plane[0]);
+                let base = part.positions.len() as u32;
+                for q in &polygon {
+                    // Barycentric coordinates of the clipped point in the source triangle.
+                    let b1 = (q - plane[0]).perp_dot(plane[2] - plane[0]) / area;
+                    let b2 = (plane[1] - plane[0]).perp_dot(q - plane[0]) / area;
+                    let p = corners[0]
+                        + (corners[1] - corners[0]) * b1
+                        + (corners[2] - corners[0]) * b2;
+                    part.positions.push(p.as_vec3());
+                    part.uvs.push(uv(*q));
+                }
+                for k in 1..polygon.len() - 1 {
+                    let fan = (polygon[k] - polygon[0]).perp_dot(polygon[k + 1] - polygon[0]);
+                    if fan > scale * scale {
+                        part.triangles
+                            .push([base, base + k as u32, base + k as u32 + 1]);
+                    }
+                }
+            }
+        }
+    }
+}

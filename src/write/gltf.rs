@@ -1,0 +1,250 @@
+//! The baked-texture glTF writer (`--gltf-mode unlit`): `scene.gltf` + `scene.bin`, referencing
+//! the atlas PNGs (not copying them: the VRML output shares them).
+//!
+//! One mesh per output part (an atlas and a double-sidedness), POSITION and TEXCOORD_0 (atlas
+//! UVs) with u16 indices where a primitive's vertex count allows, else u32; a material per part
+//! with `KHR_materials_unlit` and the atlas as `baseColorTexture`, sampled linearly with
+//! clamp-to-edge. Every glTF viewer then shows the baked result as it is. Positions are local;
+//! each node's translation restores the scene's origin, written with full `f64` precision (the
+//! `gltf-json` node type holds `f32`, so the number is patched into the JSON after serialising).
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::Path;
+
+use gltf::json;
+use json::validation::{Checked::Valid, USize64};
+
+use crate::output::OutputMesh;
+use crate::write::{atomic_write, WriteError};
+
+/// Writes `scene.gltf` and `scene.bin` into `dir`; `images[atlas]` names each atlas file.
+pub fn write(dir: &Path, mesh: &OutputMesh, images: &[String]) -> Result<(), WriteError> {
+    let (root, bin) = document(mesh, images, "scene.bin");
+    let mut value = serde_json::to_value(&root).map_err(|e| WriteError::Encode(e.to_string()))?;
+    // Full-precision origin (see the module documentation).
+    if let Some(nodes) = value.get_mut("nodes").and_then(|n| n.as_array_mut()) {
+        for node in nodes {
+            node["translation"] = serde_json::json!(mesh.origin.to_array());
+        }
+    }
+    let text =
+        serde_json::to_string_pretty(&value).map_err(|e| WriteError::Encode(e.to_string()))?;
+    atomic_write(&dir.join("scene.bin"), |w| w.write_all(&bin))?;
+    atomic_write(&dir.join("scene.gltf"), |w| w.write_all(text.as_bytes()))
+}
+
+/// The glTF document and its binary buffer.
+pub fn document(mesh: &OutputMesh, images: &[String], bin_uri: &str) -> (json::Root, Vec<u8>) {
+    let mut root = json::Root {
+        asset: json::Asset {
+            generator: Some(concat!("lumatlas ", env!("CARGO_PKG_VERSION")).to_string()),
+            ..Default::default()
+        },
+        extensions_used: vec!["KHR_materials_unlit".to_string()],
+        ..Default::default()
+    };
+    let mut bin: Vec<u8> = Vec::new();
+    let buffer = root.push(json::Buffer {
+        byte_length: USize64(0),
+        name: None,
+        uri: Some(bin_uri.to_string()),
+        extensions: None,
+        extras: Default::default(),
+    });
+    let sampler = root.push(json::texture::Sampler {
+        mag_filter: Some(Valid(json::texture::MagFilter::Linear)),
+        min_filter: Some(Valid(json::texture::MinFilter::Linear)),
+        wrap_s: Valid(json::texture::WrappingMode::ClampToEdge),
+        wrap_t: Valid(json::texture::WrappingMode::ClampToEdge),
+        ..Default::default()
+    });
+    // One texture per atlas used, one material per (atlas, double-sidedness).
+    let mut textures: BTreeMap<u32, json::Index<json::Texture>> = BTreeMap::new();
+    let mut nodes = Vec::new();
+    for part in &mesh.parts {
+        let texture = *textures.entry(part.atlas.0).or_insert_with(|| {
+            let image = root.push(json::Image {
+                buffer_view: None,
+                mime_type: None,
+                name: None,
+                uri: Some(images[part.atlas.0 as usize].clone()),
+                extensions: None,
+                extras: Default::default(),
+            });
+            root.push(json::Texture {
+                name: None,
+                sampler: Some(sampler),
+                source: image,
+                extensions: None,
+                extras: Default::default(),
+            })
+        });
+        let material = root.push(json::Material {
+            name: Some(format!(
+                "atlas_{:02}{}",
+                part.atlas.0,
+                if part.double_sided {
+                    "_double_sided"
+                } else {
+                    ""
+                }
+            )),
+            double_sided: part.double_sided,
+            pbr_metallic_roughness: json::material::PbrMetallicRoughness {
+                base_color_texture: Some(json::texture::Info {
+                    index: texture,
+                    tex_coord: 0,
+                    extensions: None,
+                    extras: Default::default(),
+                }),
+                metallic_factor: json::material::StrengthFactor(0.0),
+                ..Default::default()
+            },
+            extensions: Some(json::extensions::material::Material {
+                unlit: Some(json::extensions::material::Unlit {}),
+                ..Default::default()
+            }),
+            ..Default::default()
+        });
+        let positions: Vec<f32> = part.positions.iter().flat_map(|p| p.to_array()).collect();
+        let (min, max) = part.positions.iter().fold(
+            ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]),
+            |(lo, hi), p| {
+                let a = p.to_array();
+                (
+                    std::array::from_fn(|k| lo[k].min(a[k])),
+                    std::array::from_fn(|k| hi[k].max(a[k])),
+                )
+            },
+        );
+        let position = accessor(
+            &mut root,
+            &mut bin,
+            buffer,
+            &f32_bytes(&positions),
+            part.positions.len(),
+            json::accessor::Type::Vec3,
+            json::accessor::ComponentType::F32,
+            Some((min.to_vec(), max.to_vec())),
+            Some(json::buffer::Target::ArrayBuffer),
+        );
+        let uvs: Vec<f32> = part.uvs.iter().flat_map(|t| t.to_array()).collect();
+        let uv = accessor(
+            &mut root,
+            &mut bin,
+            buffer,
+            &f32_bytes(&uvs),
+            part.uvs.len(),
+            json::accessor::Type::Vec2,
+            json::accessor::ComponentType::F32,
+            None,
+            Some(json::buffer::Target::ArrayBuffer),
+        );
+        let flat: Vec<u32> = part.triangles.iter().flatten().copied().collect();
+        // u16 when every index fits below the restart value 65535.
+        let (bytes, component) = if part.positions.len() <= u16::MAX as usize {
+            (
+                flat.iter()
+                    .flat_map(|&i| (i as u16).to_le_bytes())
+                    .collect::<Vec<u8>>(),
+                json::accessor::ComponentType::U16,
+            )
+        } else {
+            (
+                flat.iter().flat_map(|&i| i.to_le_bytes()).collect(),
+                json::accessor::ComponentType::U32,
+            )
+        };
+        let indices = accessor(
+            &mut root,
+            &mut bin,
+            buffer,
+            &bytes,
+            flat.len(),
+            json::accessor::Type::Scalar,
+            component,
+            None,
+            Some(json::buffer::Target::ElementArrayBuffer),
+        );
+        let mut attributes = BTreeMap::new();
+        attributes.insert(Valid(json::mesh::Semantic::Positions), position);
+        attributes.insert(Valid(json::mesh::Semantic::TexCoords(0)), uv);
+        let mesh_index = root.push(json::Mesh {
+            name: Some(format!("atlas_{:02}", part.atlas.0)),
+            primitives: vec![json::mesh::Primitive {
+                attributes,
+                extensions: None,
+                extras: Default::default(),
+                indices: Some(indices),
+                material: Some(material),
+                mode: Valid(json::mesh::Mode::Triangles),
+                targets: None,
+            }],
+            weights: None,
+            extensions: None,
+            extras: Default::default(),
+        });
+        nodes.push(root.push(json::Node {
+            mesh: Some(mesh_index),
+            name: Some(format!("atlas_{:02}", part.atlas.0)),
+            translation: Some(mesh.origin.as_vec3().to_array()),
+            ..Default::default()
+        }));
+    }
+    root.buffers[buffer.value()].byte_length = USize64(bin.len() as u64);
+    let scene = root.push(json::Scene {
+        nodes,
+        name: None,
+        extensions: None,
+        extras: Default::default(),
+    });
+    root.scene = Some(scene);
+    (root, bin)
+}
+
+fn f32_bytes(values: &[f32]) -> Vec<u8> {
+    values.iter().flat_map(|f| f.to_le_bytes()).collect()
+}
+
+#[allow(clippy::too_many_arguments)]
+fn accessor(
+    root: &mut json::Root,
+    bin: &mut Vec<u8>,
+    buffer: json::Index<json::Buffer>,
+    bytes: &[u8],
+    count: usize,
+    kind: json::accessor::Type,
+    component: json::accessor::ComponentType,
+    bounds: Option<(Vec<f32>, Vec<f32>)>,
+    target: Option<json::buffer::Target>,
+) -> json::Index<json::Accessor> {
+    while !bin.len().is_multiple_of(4) {
+        bin.push(0);
+    }
+    let view = root.push(json::buffer::View {
+        buffer,
+        byte_length: USize64(bytes.len() as u64),
+        byte_offset: Some(USize64(bin.len() as u64)),
+        byte_stride: None,
+        name: None,
+        target: target.map(Valid),
+        extensions: None,
+        extras: Default::default(),
+    });
+    bin.extend_from_slice(bytes);
+    root.push(json::Accessor {
+        buffer_view: Some(view),
+        byte_offset: None,
+        count: USize64(count as u64),
+        component_type: Valid(json::accessor::GenericComponentType(component)),
+        extensions: None,
+        extras: Default::default(),
+        type_: Valid(kind),
+        min: bounds.as_ref().map(|(lo, _)| serde_json::json!(lo)),
+        max: bounds.map(|(_, hi)| serde_json::json!(hi)),
+        name: None,
+        normalized: false,
+        sparse: None,
+    })
+}

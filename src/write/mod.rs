@@ -1,0 +1,44 @@
+//! The scene writers: VRML97 ([`vrml`]) and baked-texture glTF ([`gltf`]). Both write what a
+//! viewer needs and nothing else, into a temporary name renamed when complete.
+
+pub mod gltf;
+pub mod vrml;
+
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+/// Errors while writing an output scene.
+#[derive(Debug, thiserror::Error)]
+pub enum WriteError {
+    #[error("cannot write {path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("internal error while encoding the output: {0}")]
+    Encode(String),
+}
+
+/// Writes `path` through a buffered writer into `path.partial`, renamed to `path` once complete:
+/// a failure never leaves a partial file under the real name.
+pub fn atomic_write(
+    path: &Path,
+    body: impl FnOnce(&mut BufWriter<std::fs::File>) -> std::io::Result<()>,
+) -> Result<(), WriteError> {
+    let error = |source| WriteError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut temporary = path.as_os_str().to_owned();
+    temporary.push(".partial");
+    let temporary = PathBuf::from(temporary);
+    let file = std::fs::File::create(&temporary).map_err(error)?;
+    let mut writer = BufWriter::new(file);
+    let result = body(&mut writer).and_then(|_| writer.flush());
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&temporary);
+        return Err(error(e));
+    }
+    drop(writer);
+    std::fs::rename(&temporary, path).map_err(error)
+}
