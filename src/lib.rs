@@ -26,6 +26,7 @@ pub mod sample;
 pub mod scene;
 pub mod settings;
 pub mod shading;
+pub mod simplify;
 pub mod tonemap;
 pub mod write;
 

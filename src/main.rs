@@ -11,7 +11,7 @@ use lumatlas::compress::CompressSettings;
 use lumatlas::error::ErrorKind;
 use lumatlas::scene::{LoadOptions, MissingIlluminance};
 use lumatlas::settings::AtlasSettings;
-use lumatlas::settings::OutputSettings;
+use lumatlas::settings::{OutputSettings, SimplifySettings};
 use lumatlas::shading::Quantity;
 use lumatlas::tonemap::{Operator, TonemapSettings, White};
 use lumatlas::{AtlasId, BakeError, Settings};
@@ -76,6 +76,9 @@ struct BakeArgs {
     /// Also write atlas_NN.exr with the linear quantity.
     #[arg(long)]
     hdr: bool,
+    /// Largest geometric deviation of the simplified output mesh, metres (0: no simplification).
+    #[arg(long, default_value_t = lumatlas::simplify::DEFAULT_SIMPLIFY_ERROR_M)]
+    simplify_error: f64,
 }
 
 fn parse_white(s: &str) -> Result<White, String> {
@@ -117,6 +120,11 @@ impl BakeArgs {
             "must be 1 to 256",
         )?;
         check_range("--threshold", self.threshold > 0.0, "must be positive")?;
+        check_range(
+            "--simplify-error",
+            self.simplify_error >= 0.0 && self.simplify_error.is_finite(),
+            "must be a non-negative number of metres",
+        )?;
         check_range("--min-size", self.min_size >= 1, "must be at least 1")?;
         check_range("--atlases", self.atlases >= 1, "must be at least 1")?;
         check_range(
@@ -151,6 +159,9 @@ impl BakeArgs {
                 atlases: self.atlases,
                 atlas_size: self.atlas_size,
                 padding: self.padding,
+            },
+            simplify: SimplifySettings {
+                max_error_m: self.simplify_error,
             },
             output: OutputSettings { hdr: self.hdr },
         })
@@ -318,7 +329,8 @@ fn bake(input: &Path, output: &Path, verbose: bool, settings: &Settings) -> Resu
         .map(|i| atlas_file(AtlasId(i as u32), "png"))
         .collect();
     let start = Instant::now();
-    let mesh = lumatlas::output::build(&scene, &baked);
+    let mut mesh = lumatlas::output::build(&scene, &baked);
+    lumatlas::simplify::simplify(&mut mesh, settings.simplify.max_error_m);
     let write_error = |e: lumatlas::write::WriteError| Failure {
         kind: ErrorKind::Caller,
         message: e.to_string(),

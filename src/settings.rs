@@ -49,6 +49,21 @@ pub struct OutputSettings {
     pub hdr: bool,
 }
 
+/// The coarser output mesh.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimplifySettings {
+    /// Largest geometric deviation, metres; 0 turns simplification off. Default: 0.001.
+    pub max_error_m: f64,
+}
+
+impl Default for SimplifySettings {
+    fn default() -> Self {
+        SimplifySettings {
+            max_error_m: crate::simplify::DEFAULT_SIMPLIFY_ERROR_M,
+        }
+    }
+}
+
 /// All options of a run.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Settings {
@@ -64,6 +79,8 @@ pub struct Settings {
     pub compress: CompressSettings,
     /// Stages 4–5 (and the stage-2 caps).
     pub atlas: AtlasSettings,
+    /// The output mesh.
+    pub simplify: SimplifySettings,
     /// Output files.
     pub output: OutputSettings,
 }

@@ -187,6 +187,15 @@ fn bake_prints_its_stages_and_writes_the_report() {
             "no timing for {stage}"
         );
     }
+    // The output mesh is far coarser than the input at the default 1 mm.
+    let (tin, tout) = (
+        report["triangles_in"].as_u64().unwrap(),
+        report["triangles_out"].as_u64().unwrap(),
+    );
+    assert!(tout > 0 && tout * 5 <= tin, "{tout} triangles out of {tin}");
+    for file in ["scene.wrl", "scene.gltf", "scene.bin"] {
+        assert!(dir.join(file).exists(), "no {file}");
+    }
     // The default budget holds the room at full (compressed) resolution in the atlases it needs.
     assert_eq!(report["scale_factor"], 1.0);
     let atlases = report["atlases"].as_array().unwrap();

@@ -1,0 +1,170 @@
+//! A coarser output mesh: the image now comes from the texture, not from the vertices, so the
+//! written mesh can be far coarser than the input — the paper's main saving in triangles.
+//!
+//! All parts are simplified together by meshoptimizer, as one index buffer over one vertex
+//! buffer. Each chart has its own vertices (see [`crate::output`]), so chart borders are
+//! attribute seams: vertices with equal positions and different identities. meshoptimizer only
+//! collapses a seam vertex along its seam, together with its twin on the other side, so both
+//! sides of a border stay identical — no cracks, no T-junctions. The error limit is absolute, in
+//! metres. Vertices are only removed, never moved, so every remaining vertex keeps the atlas UV
+//! its chart's projection gave it, and the texture maps exactly.
+
+use crate::output::OutputMesh;
+
+/// Default of `--simplify-error`, metres.
+pub const DEFAULT_SIMPLIFY_ERROR_M: f64 = 0.001;
+
+/// Simplifies the mesh in place; `max_error_m` is the largest geometric deviation allowed (0
+/// leaves the mesh as it is).
+pub fn simplify(mesh: &mut OutputMesh, max_error_m: f64) {
+    if max_error_m <= 0.0 || mesh.parts.is_empty() {
+        return;
+    }
+    // Step 1 - one vertex and index buffer over all parts.
+    let mut positions: Vec<[f32; 3]> = Vec::new();
+    let mut indices: Vec<u32> = Vec::new();
+    let mut first_vertex = Vec::with_capacity(mesh.parts.len() + 1);
+    for part in &mesh.parts {
+        let base = positions.len() as u32;
+        first_vertex.push(base);
+        positions.extend(part.positions.iter().map(|p| p.to_array()));
+        indices.extend(part.triangles.iter().flatten().map(|&i| i + base));
+    }
+    first_vertex.push(positions.len() as u32);
+
+    // Step 2 - simplify as far as the error allows.
+    let adapter = meshopt::VertexDataAdapter::new(meshopt::typed_to_bytes(&positions), 12, 0)
+        .expect("12-byte positions at offset 0 make a valid adapter");
+    let kept = meshopt::simplify(
+        &indices,
+        &adapter,
+        0,
+        max_error_m as f32,
+        meshopt::SimplifyOptions::ErrorAbsolute,
+        None,
+    );
+
+    // Step 3 - back into parts (a triangle's vertices all lie in its part's range), keeping
+    // only the vertices still used.
+    let part_of = |v: u32| first_vertex.partition_point(|&f| f <= v) - 1;
+    let mut triangles: Vec<Vec<[u32; 3]>> = vec![Vec::new(); mesh.parts.len()];
+    for t in kept.chunks_exact(3) {
+        let p = part_of(t[0]);
+        let base = first_vertex[p];
+        triangles[p].push([t[0] - base, t[1] - base, t[2] - base]);
+    }
+    for (part, triangles) in mesh.parts.iter_mut().zip(triangles) {
+        let mut remap = vec![u32::MAX; part.positions.len()];
+        let (mut positions, mut uvs) = (Vec::new(), Vec::new());
+        part.triangles = triangles
+            .into_iter()
+            .map(|t| {
+                t.map(|v| {
+                    if remap[v as usize] == u32::MAX {
+                        remap[v as usize] = positions.len() as u32;
+                        positions.push(part.positions[v as usize]);
+                        uvs.push(part.uvs[v as usize]);
+                    }
+                    remap[v as usize]
+                })
+            })
+            .collect();
+        part.positions = positions;
+        part.uvs = uvs;
+    }
+    mesh.parts.retain(|p| !p.triangles.is_empty());
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::output::Part;
+    use crate::AtlasId;
+    use glam::{DVec3, Vec2, Vec3};
+
+    /// Two charts side by side in one plane, each a fine n × n grid with its own vertices on the
+    /// shared border x = 1.
+    fn two_grids(n: u32) -> OutputMesh {
+        let grid = |x0: f32, atlas: u32| {
+            let mut part = Part {
+                atlas: AtlasId(atlas),
+                double_sided: false,
+                positions: Vec::new(),
+                uvs: Vec::new(),
+                triangles: Vec::new(),
+            };
+            for j in 0..=n {
+                for i in 0..=n {
+                    let (u, v) = (i as f32 / n as f32, j as f32 / n as f32);
+                    part.positions.push(Vec3::new(x0 + u, 0.0, -v));
+                    part.uvs.push(Vec2::new(u, v));
+                }
+            }
+            let id = |i: u32, j: u32| j * (n + 1) + i;
+            for j in 0..n {
+                for i in 0..n {
+                    part.triangles
+                        .push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+                    part.triangles
+                        .push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+                }
+            }
+            part
+        };
+        OutputMesh {
+            origin: DVec3::ZERO,
+            parts: vec![grid(0.0, 0), grid(1.0, 1)],
+        }
+    }
+
+    fn border_points(part: &Part) -> Vec<(i64, i64)> {
+        let mut used: Vec<bool> = vec![false; part.positions.len()];
+        part.triangles
+            .iter()
+            .flatten()
+            .for_each(|&v| used[v as usize] = true);
+        let mut pts: Vec<(i64, i64)> = part
+            .positions
+            .iter()
+            .zip(&used)
+            .filter(|(p, u)| **u && (p.x - 1.0).abs() < 1e-6)
+            .map(|(p, _)| ((p.x * 1e5) as i64, (p.z * 1e5) as i64))
+            .collect();
+        pts.sort();
+        pts
+    }
+
+    #[test]
+    fn planar_charts_collapse_and_their_shared_border_stays_identical() {
+        let mut mesh = two_grids(16);
+        let before = mesh.triangle_count();
+        simplify(&mut mesh, 0.001);
+        assert!(
+            mesh.triangle_count() * 20 <= before,
+            "{} of {before} triangles left",
+            mesh.triangle_count()
+        );
+        // No crack: both sides of x = 1 keep the same border vertices.
+        assert_eq!(border_points(&mesh.parts[0]), border_points(&mesh.parts[1]));
+        // Area is kept (the charts are planar).
+        let area: f32 = mesh
+            .parts
+            .iter()
+            .flat_map(|p| {
+                p.triangles.iter().map(move |t| {
+                    let [a, b, c] = t.map(|i| p.positions[i as usize]);
+                    0.5 * (b - a).cross(c - a).length()
+                })
+            })
+            .sum();
+        assert!((area - 2.0).abs() < 1e-4, "{area}");
+    }
+
+    #[test]
+    fn zero_error_leaves_the_mesh_alone() {
+        let mut mesh = two_grids(4);
+        let before = mesh.clone();
+        simplify(&mut mesh, 0.0);
+        assert_eq!(mesh, before);
+    }
+}
