@@ -76,6 +76,9 @@ struct BakeArgs {
     /// Also write atlas_NN.exr with the linear quantity.
     #[arg(long)]
     hdr: bool,
+    /// Write scene.glb instead of scene.gltf + scene.bin.
+    #[arg(long)]
+    glb: bool,
     /// Largest geometric deviation of the simplified output mesh, metres (0: no simplification).
     #[arg(long, default_value_t = lumatlas::simplify::DEFAULT_SIMPLIFY_ERROR_M)]
     simplify_error: f64,
@@ -163,7 +166,10 @@ impl BakeArgs {
             simplify: SimplifySettings {
                 max_error_m: self.simplify_error,
             },
-            output: OutputSettings { hdr: self.hdr },
+            output: OutputSettings {
+                hdr: self.hdr,
+                glb: self.glb,
+            },
         })
     }
 }
@@ -335,11 +341,17 @@ fn bake(input: &Path, output: &Path, verbose: bool, settings: &Settings) -> Resu
         kind: ErrorKind::Caller,
         message: e.to_string(),
     };
-    lumatlas::write::gltf::write(output, &mesh, &files).map_err(write_error)?;
+    lumatlas::write::gltf::write(output, &mesh, &files, settings.output.glb)
+        .map_err(write_error)?;
     lumatlas::write::vrml::write(output, &mesh, &files).map_err(write_error)?;
     let write_s = start.elapsed().as_secs_f64();
     observer.line(&format!(
-        "write: scene.gltf, scene.bin, scene.wrl with {} triangles ({write_s:.2} s)",
+        "write: {}, scene.wrl with {} triangles ({write_s:.2} s)",
+        if settings.output.glb {
+            "scene.glb"
+        } else {
+            "scene.gltf, scene.bin"
+        },
         mesh.triangle_count()
     ));
     let timings = [("load".to_string(), load_s), ("write".to_string(), write_s)]

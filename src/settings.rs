@@ -47,6 +47,8 @@ impl Default for AtlasSettings {
 pub struct OutputSettings {
     /// Also write `atlas_NN.exr` with the linear quantity. Default: false.
     pub hdr: bool,
+    /// Write `scene.glb` instead of `scene.gltf` + `scene.bin`. Default: false.
+    pub glb: bool,
 }
 
 /// The coarser output mesh.

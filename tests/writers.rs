@@ -90,7 +90,7 @@ fn vrml(mesh: &OutputMesh) -> String {
 fn gltf(mesh: &OutputMesh, name: &str) -> String {
     let dir = std::env::temp_dir().join(format!("lumatlas-writers-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    lumatlas::write::gltf::write(&dir, mesh, &images()).unwrap();
+    lumatlas::write::gltf::write(&dir, mesh, &images(), false).unwrap();
     let text = std::fs::read_to_string(dir.join("scene.gltf")).unwrap();
     let bin = std::fs::read(dir.join("scene.bin")).unwrap();
     format!(
@@ -129,4 +129,25 @@ fn gltf_two_charts_on_two_atlases() {
     // The origin keeps its f64 digits (f32 would round 6123456.25 to 6123456).
     assert!(text.contains("6123456.25"), "{text}");
     golden("two_charts.gltf", &text);
+}
+
+#[test]
+fn glb_holds_the_same_document_with_the_buffer_inside() {
+    let dir = std::env::temp_dir().join(format!("lumatlas-writers-{}-glb", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    lumatlas::write::gltf::write(&dir, &two_charts(), &images(), true).unwrap();
+    let bytes = std::fs::read(dir.join("scene.glb")).unwrap();
+    let glb = gltf::binary::Glb::from_slice(&bytes).unwrap();
+    let json: serde_json::Value = serde_json::from_slice(&glb.json).unwrap();
+    assert!(json["buffers"][0].get("uri").is_none());
+    assert_eq!(json["images"][1]["uri"], "atlas_01.png");
+    // The BIN chunk is the buffer padded to four bytes.
+    let (declared, chunk) = (
+        json["buffers"][0]["byteLength"].as_u64().unwrap() as usize,
+        glb.bin.unwrap().len(),
+    );
+    assert!(
+        declared <= chunk && chunk - declared < 4,
+        "{declared} vs {chunk}"
+    );
 }

@@ -172,7 +172,7 @@ pub fn encode(
         root["samplers"] =
             json!([{ "magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 10497 }]);
     }
-    container(
+    crate::write::glb_bytes(
         &serde_json::to_vec(&root).expect("JSON values serialise"),
         bin.data,
     )
@@ -185,27 +185,4 @@ fn camera_node(camera: &GlbCamera) -> Value {
     let up = back.cross(right);
     let q = Quat::from_mat3(&Mat3::from_cols(right, up, back)).normalize();
     json!({ "name": "Camera", "camera": 0, "translation": camera.eye.to_array(), "rotation": q.to_array() })
-}
-
-/// The GLB container (glTF 2.0, 4.4): header, JSON chunk padded with spaces, BIN chunk with zeros.
-fn container(json: &[u8], mut bin: Vec<u8>) -> Vec<u8> {
-    let mut json = json.to_vec();
-    while !json.len().is_multiple_of(4) {
-        json.push(b' ');
-    }
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
-    }
-    let total = 12 + 8 + json.len() + 8 + bin.len();
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&json);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
-    out
 }

@@ -1,5 +1,5 @@
-//! The baked-texture glTF writer (`--gltf-mode unlit`): `scene.gltf` + `scene.bin`, referencing
-//! the atlas PNGs (not copying them: the VRML output shares them).
+//! The baked-texture glTF writer: `scene.gltf` + `scene.bin` (or `scene.glb` with `--glb`),
+//! referencing the atlas PNGs (not copying them: the VRML output shares them).
 //!
 //! One mesh per output part (an atlas and a double-sidedness), POSITION and TEXCOORD_0 (atlas
 //! UVs) with u16 indices where a primitive's vertex count allows, else u32; a material per part
@@ -18,9 +18,15 @@ use json::validation::{Checked::Valid, USize64};
 use crate::output::OutputMesh;
 use crate::write::{atomic_write, WriteError};
 
-/// Writes `scene.gltf` and `scene.bin` into `dir`; `images[atlas]` names each atlas file.
-pub fn write(dir: &Path, mesh: &OutputMesh, images: &[String]) -> Result<(), WriteError> {
-    let (root, bin) = document(mesh, images, "scene.bin");
+/// Writes `scene.gltf` and `scene.bin` into `dir`, or `scene.glb` when `glb` is set (its
+/// images stay external files); `images[atlas]` names each atlas file.
+pub fn write(
+    dir: &Path,
+    mesh: &OutputMesh,
+    images: &[String],
+    glb: bool,
+) -> Result<(), WriteError> {
+    let (root, bin) = document(mesh, images, (!glb).then_some("scene.bin"));
     let mut value = serde_json::to_value(&root).map_err(|e| WriteError::Encode(e.to_string()))?;
     // Full-precision origin (see the module documentation).
     if let Some(nodes) = value.get_mut("nodes").and_then(|n| n.as_array_mut()) {
@@ -28,14 +34,23 @@ pub fn write(dir: &Path, mesh: &OutputMesh, images: &[String]) -> Result<(), Wri
             node["translation"] = serde_json::json!(mesh.origin.to_array());
         }
     }
-    let text =
-        serde_json::to_string_pretty(&value).map_err(|e| WriteError::Encode(e.to_string()))?;
+    let encode = |e: serde_json::Error| WriteError::Encode(e.to_string());
+    if glb {
+        let json = serde_json::to_vec(&value).map_err(encode)?;
+        let bytes = crate::write::glb_bytes(&json, bin);
+        return atomic_write(&dir.join("scene.glb"), |w| w.write_all(&bytes));
+    }
+    let text = serde_json::to_string_pretty(&value).map_err(encode)?;
     atomic_write(&dir.join("scene.bin"), |w| w.write_all(&bin))?;
     atomic_write(&dir.join("scene.gltf"), |w| w.write_all(text.as_bytes()))
 }
 
-/// The glTF document and its binary buffer.
-pub fn document(mesh: &OutputMesh, images: &[String], bin_uri: &str) -> (json::Root, Vec<u8>) {
+/// The glTF document and its binary buffer (external as `bin_uri`, or the GLB's BIN chunk).
+pub fn document(
+    mesh: &OutputMesh,
+    images: &[String],
+    bin_uri: Option<&str>,
+) -> (json::Root, Vec<u8>) {
     let mut root = json::Root {
         asset: json::Asset {
             generator: Some(concat!("lumatlas ", env!("CARGO_PKG_VERSION")).to_string()),
@@ -48,7 +63,7 @@ pub fn document(mesh: &OutputMesh, images: &[String], bin_uri: &str) -> (json::R
     let buffer = root.push(json::Buffer {
         byte_length: USize64(0),
         name: None,
-        uri: Some(bin_uri.to_string()),
+        uri: bin_uri.map(str::to_string),
         extensions: None,
         extras: Default::default(),
     });

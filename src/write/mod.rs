@@ -19,6 +19,22 @@ pub enum WriteError {
     Encode(String),
 }
 
+/// The GLB container (glTF 2.0, §4.4) of a JSON document and its binary buffer: the JSON chunk
+/// padded with spaces, the BIN chunk with zeros (`gltf`'s writer).
+pub fn glb_bytes(json: &[u8], bin: Vec<u8>) -> Vec<u8> {
+    let glb = ::gltf::binary::Glb {
+        header: ::gltf::binary::Header {
+            magic: *b"glTF",
+            version: 2,
+            // The writer computes the length itself.
+            length: 0,
+        },
+        json: json.into(),
+        bin: Some(bin.into()),
+    };
+    glb.to_vec().expect("writing to memory cannot fail")
+}
+
 /// Writes `path` through a buffered writer into `path.partial`, renamed to `path` once complete:
 /// a failure never leaves a partial file under the real name.
 pub fn atomic_write(
