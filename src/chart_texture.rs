@@ -2,8 +2,8 @@
 //! tone-mapped quantity, each texel the average over stratified samples of the exact quantity.
 //!
 //! # Resolution
-//! A chart's texel is `--texel` metres, or finer where its base colour texture is denser (so
-//! baked textures don't blur): the area-weighted mean texture density of its triangles, from the
+//! A chart's texel is `--texel` metres, or, for luminance, finer where its base colour texture
+//! is denser (so baked textures don't blur; illuminance alone has no texture detail to keep): the area-weighted mean texture density of its triangles, from the
 //! texture's size and each triangle's UV-to-surface scale. Two rules keep the work bounded when
 //! that asks for absurd resolutions (a texture repeated ten times per metre):
 //! 1. no chart beyond one atlas: a chart larger than an atlas side is cut into tiles (see
@@ -107,9 +107,12 @@ pub fn resolutions(
     let wanted: Vec<f64> = charts
         .iter()
         .map(|chart| {
-            settings
-                .texel_m
-                .min(texture_texel(scene, chart).unwrap_or(f64::INFINITY))
+            // Illuminance carries no texture detail: only luminance follows the texture density.
+            let density = match settings.quantity {
+                Quantity::Luminance => texture_texel(scene, chart),
+                Quantity::Illuminance => None,
+            };
+            settings.texel_m.min(density.unwrap_or(f64::INFINITY))
         })
         .collect();
     // The scene total is capped by raising a common floor under the finest charts.

@@ -506,7 +506,7 @@ mod tests {
         let scene = strip(0.02, |i| if i % 2 == 0 { 0.0 } else { 1000.0 });
         let baked = bake(&scene, &settings(), &Quiet, &mut |_, _| Ok(())).unwrap();
         assert!(baked.charts.iter().all(|c| c.tile.is_some()));
-        let mesh = output::build(&scene, &baked);
+        let mesh = output::build(&scene, &baked, output::Split::DoubleSided);
         let mut area = 0.0f64;
         for part in &mesh.parts {
             for t in &part.triangles {

@@ -335,7 +335,7 @@ fn bake(input: &Path, output: &Path, verbose: bool, settings: &Settings) -> Resu
         .map(|i| atlas_file(AtlasId(i as u32), "png"))
         .collect();
     let start = Instant::now();
-    let mut mesh = lumatlas::output::build(&scene, &baked);
+    let mut mesh = lumatlas::output::build(&scene, &baked, lumatlas::output::Split::DoubleSided);
     lumatlas::simplify::simplify(&mut mesh, settings.simplify.max_error_m);
     let write_error = |e: lumatlas::write::WriteError| Failure {
         kind: ErrorKind::Caller,

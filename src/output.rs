@@ -13,7 +13,7 @@ use glam::{DVec2, DVec3, Vec2, Vec3};
 use crate::charts::{self, Chart};
 use crate::layout::Placed;
 use crate::raster::atlas_uv;
-use crate::scene::Scene;
+use crate::scene::{MaterialId, Scene};
 use crate::{AtlasId, Baked};
 
 /// The writers' input.
@@ -29,10 +29,15 @@ pub struct OutputMesh {
 pub struct Part {
     pub atlas: AtlasId,
     pub double_sided: bool,
+    /// The input material of every triangle, when parts are split by material
+    /// ([`Split::Material`]).
+    pub material: Option<MaterialId>,
     /// Local positions (relative to [`OutputMesh::origin`]), metres.
     pub positions: Vec<Vec3>,
     /// Atlas texture coordinates, glTF convention.
     pub uvs: Vec<Vec2>,
+    /// The input's base colour texture coordinates ([`Split::Material`] only; else empty).
+    pub source_uvs: Vec<Vec2>,
     /// Counter-clockwise seen from the front.
     pub triangles: Vec<[u32; 3]>,
 }
@@ -43,23 +48,49 @@ impl OutputMesh {
     }
 }
 
+/// How triangles of one atlas are split into parts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Split {
+    /// By double-sidedness: the baked texture is all a viewer needs (VRML, unlit glTF).
+    DoubleSided,
+    /// By input material, keeping its base colour UVs (glTF lightmap mode).
+    Material,
+}
+
 /// Builds the output mesh of a bake.
-pub fn build(scene: &Scene, baked: &Baked) -> OutputMesh {
+pub fn build(scene: &Scene, baked: &Baked, split: Split) -> OutputMesh {
     let padding = baked.layout_padding;
     let mut parts = Vec::new();
     for (a, atlas) in baked.layout.atlases.iter().enumerate() {
         let size = (atlas.width, atlas.height);
-        for double_sided in [false, true] {
+        let keys: Vec<(bool, Option<MaterialId>)> = match split {
+            Split::DoubleSided => vec![(false, None), (true, None)],
+            Split::Material => (0..scene.materials.len() as u32)
+                .map(|m| {
+                    (
+                        scene.materials[m as usize].double_sided,
+                        Some(MaterialId(m)),
+                    )
+                })
+                .collect(),
+        };
+        for (double_sided, material) in keys {
             let mut part = Part {
                 atlas: AtlasId(a as u32),
                 double_sided,
+                material,
                 positions: Vec::new(),
                 uvs: Vec::new(),
+                source_uvs: Vec::new(),
                 triangles: Vec::new(),
             };
             for placed in &atlas.charts {
                 let chart = &baked.charts[placed.chart];
-                if scene.materials[chart.material.0 as usize].double_sided == double_sided {
+                let wanted = match material {
+                    Some(m) => chart.material == m,
+                    None => scene.materials[chart.material.0 as usize].double_sided == double_sided,
+                };
+                if wanted {
                     add_chart(scene, chart, placed, padding, size, &mut part);
                 }
             }
@@ -93,6 +124,9 @@ fn add_chart(
                         let p = scene.vertices.position[v as usize];
                         part.positions.push(p);
                         part.uvs.push(uv(chart.projection.plane(p.as_dvec3())));
+                        if part.material.is_some() {
+                            part.source_uvs.push(scene.vertices.uv[v as usize]);
+                        }
                         (part.positions.len() - 1) as u32
                     })
                 });
@@ -101,9 +135,9 @@ fn add_chart(
         }
         Some(_) => {
             for &t in &chart.triangles {
-                let corners = scene.triangles[t as usize]
-                    .vertices
-                    .map(|v| scene.vertices.position[v as usize].as_dvec3());
+                let ids = scene.triangles[t as usize].vertices;
+                let corners = ids.map(|v| scene.vertices.position[v as usize].as_dvec3());
+                let source = ids.map(|v| scene.vertices.uv[v as usize]);
                 let plane = corners.map(|p| chart.projection.plane(p));
                 let mut polygon = charts::clip_to_rect(&plane, &chart.rect);
                 // A vertex on the border comes out twice: drop repeats (they make slivers).
@@ -128,6 +162,12 @@ fn add_chart(
                         + (corners[2] - corners[0]) * b2;
                     part.positions.push(p.as_vec3());
                     part.uvs.push(uv(*q));
+                    if part.material.is_some() {
+                        let (b1, b2) = (b1 as f32, b2 as f32);
+                        part.source_uvs.push(
+                            source[0] + (source[1] - source[0]) * b1 + (source[2] - source[0]) * b2,
+                        );
+                    }
                 }
                 for k in 1..polygon.len() - 1 {
                     let fan = (polygon[k] - polygon[0]).perp_dot(polygon[k + 1] - polygon[0]);

@@ -55,7 +55,7 @@ pub fn simplify(mesh: &mut OutputMesh, max_error_m: f64) {
     }
     for (part, triangles) in mesh.parts.iter_mut().zip(triangles) {
         let mut remap = vec![u32::MAX; part.positions.len()];
-        let (mut positions, mut uvs) = (Vec::new(), Vec::new());
+        let (mut positions, mut uvs, mut source_uvs) = (Vec::new(), Vec::new(), Vec::new());
         part.triangles = triangles
             .into_iter()
             .map(|t| {
@@ -64,6 +64,9 @@ pub fn simplify(mesh: &mut OutputMesh, max_error_m: f64) {
                         remap[v as usize] = positions.len() as u32;
                         positions.push(part.positions[v as usize]);
                         uvs.push(part.uvs[v as usize]);
+                        if let Some(s) = part.source_uvs.get(v as usize) {
+                            source_uvs.push(*s);
+                        }
                     }
                     remap[v as usize]
                 })
@@ -71,6 +74,7 @@ pub fn simplify(mesh: &mut OutputMesh, max_error_m: f64) {
             .collect();
         part.positions = positions;
         part.uvs = uvs;
+        part.source_uvs = source_uvs;
     }
     mesh.parts.retain(|p| !p.triangles.is_empty());
 }
@@ -89,8 +93,10 @@ mod tests {
             let mut part = Part {
                 atlas: AtlasId(atlas),
                 double_sided: false,
+                material: None,
                 positions: Vec::new(),
                 uvs: Vec::new(),
+                source_uvs: Vec::new(),
                 triangles: Vec::new(),
             };
             for j in 0..=n {

@@ -38,6 +38,8 @@ fn quad() -> OutputMesh {
         parts: vec![Part {
             atlas: AtlasId(0),
             double_sided: false,
+            material: None,
+            source_uvs: Vec::new(),
             positions: vec![
                 Vec3::new(0.0, 0.0, 0.0),
                 Vec3::new(1.0, 0.0, 0.0),
@@ -59,6 +61,8 @@ fn two_charts() -> OutputMesh {
     let triangle = |x: f32| Part {
         atlas: AtlasId(x as u32),
         double_sided: x > 0.0,
+        material: None,
+        source_uvs: Vec::new(),
         positions: vec![
             Vec3::new(x, 0.0, 0.0),
             Vec3::new(x + 0.5, 0.0, 0.0),
