@@ -76,13 +76,13 @@ pub trait Observer: Sync {
 pub struct Quiet;
 impl Observer for Quiet {}
 
-/// Runs the method on a loaded scene. Each baked atlas goes to `sink` as soon as it is done, so
-/// only one atlas is held at a time.
+/// Runs the method on a loaded scene. Each baked atlas goes to `sink` (with the scene's tone
+/// map) as soon as it is done, so only one atlas is held at a time.
 pub fn bake(
     scene: &Scene,
     settings: &Settings,
     observer: &dyn Observer,
-    sink: &mut dyn FnMut(AtlasId, &raster::AtlasImage) -> Result<(), BakeError>,
+    sink: &mut dyn FnMut(AtlasId, &raster::AtlasImage, &tonemap::ToneMap) -> Result<(), BakeError>,
 ) -> Result<Baked, BakeError> {
     let mut timings_s = BTreeMap::new();
     let mut timed = |name: &str, start: Instant| {
@@ -151,7 +151,7 @@ pub fn bake(
             &|| observer.baked_one(),
         );
         useful.push(image.useful());
-        sink(AtlasId(i as u32), &image)?;
+        sink(AtlasId(i as u32), &image, &tonemap)?;
     }
     let s = start.elapsed().as_secs_f64();
     timings_s.insert("bake".to_string(), s);
@@ -326,7 +326,7 @@ mod tests {
     #[test]
     fn a_long_chart_that_compresses_into_an_atlas_stays_whole() {
         let scene = strip(1.0, |_| 300.0);
-        let baked = bake(&scene, &settings(), &Quiet, &mut |_, _| Ok(())).unwrap();
+        let baked = bake(&scene, &settings(), &Quiet, &mut |_, _, _| Ok(())).unwrap();
         assert_eq!(baked.charts.len(), 1);
         assert_eq!(baked.charts[0].tile, None);
         let r = baked.resolutions[0];
@@ -340,7 +340,7 @@ mod tests {
     fn a_long_chart_that_cannot_compress_is_tiled() {
         // Vertices every 2 cm alternating dark and bright: 1 cm texels alternate 250 and 750 lux.
         let scene = strip(0.02, |i| if i % 2 == 0 { 0.0 } else { 1000.0 });
-        let baked = bake(&scene, &settings(), &Quiet, &mut |_, _| Ok(())).unwrap();
+        let baked = bake(&scene, &settings(), &Quiet, &mut |_, _, _| Ok(())).unwrap();
         assert_eq!(
             baked.charts.len(),
             2,
@@ -368,7 +368,7 @@ mod tests {
 
     fn bake_images(scene: &Scene, settings: &Settings) -> (Baked, Vec<raster::AtlasImage>) {
         let mut images = Vec::new();
-        let baked = bake(scene, settings, &Quiet, &mut |_, image| {
+        let baked = bake(scene, settings, &Quiet, &mut |_, image, _| {
             images.push(raster::AtlasImage {
                 width: image.width,
                 height: image.height,
@@ -445,7 +445,7 @@ mod tests {
         let mut s = Settings::default();
         s.atlas.atlases = 2;
         s.atlas.atlas_size = 512;
-        let baked = bake(&scene, &s, &Quiet, &mut |_, _| Ok(())).unwrap();
+        let baked = bake(&scene, &s, &Quiet, &mut |_, _, _| Ok(())).unwrap();
         assert!(baked.layout.atlases.len() <= 2);
         let pad = s.atlas.padding as f64;
         for atlas in &baked.layout.atlases {
@@ -504,7 +504,7 @@ mod tests {
     #[test]
     fn the_output_mesh_clips_tiles_and_keeps_the_surface() {
         let scene = strip(0.02, |i| if i % 2 == 0 { 0.0 } else { 1000.0 });
-        let baked = bake(&scene, &settings(), &Quiet, &mut |_, _| Ok(())).unwrap();
+        let baked = bake(&scene, &settings(), &Quiet, &mut |_, _, _| Ok(())).unwrap();
         assert!(baked.charts.iter().all(|c| c.tile.is_some()));
         let mesh = output::build(&scene, &baked, output::Split::DoubleSided);
         let mut area = 0.0f64;

@@ -9,11 +9,16 @@ use lumatlas::chart_texture::TextureSettings;
 use lumatlas::charts::ChartSettings;
 use lumatlas::compress::CompressSettings;
 use lumatlas::error::ErrorKind;
+use lumatlas::output::Split;
+use lumatlas::raster::AtlasImage;
+use lumatlas::report::LightmapReport;
 use lumatlas::scene::{LoadOptions, MissingIlluminance};
 use lumatlas::settings::AtlasSettings;
-use lumatlas::settings::{OutputSettings, SimplifySettings};
+use lumatlas::settings::{GltfMode, OutputSettings, SimplifySettings};
 use lumatlas::shading::Quantity;
+use lumatlas::tonemap::ToneMap;
 use lumatlas::tonemap::{Operator, TonemapSettings, White};
+use lumatlas::write::gltf::Look;
 use lumatlas::{AtlasId, BakeError, Settings};
 
 #[derive(Parser)]
@@ -79,6 +84,10 @@ struct BakeArgs {
     /// Write scene.glb instead of scene.gltf + scene.bin.
     #[arg(long)]
     glb: bool,
+    /// glTF materials: unlit (the baked atlas shows as is) or lightmap (the input's materials
+    /// and textures, times an illuminance atlas through MOZ_lightmap).
+    #[arg(long, value_enum, default_value_t = GltfMode::Unlit)]
+    gltf_mode: GltfMode,
     /// Largest geometric deviation of the simplified output mesh, metres (0: no simplification).
     #[arg(long, default_value_t = lumatlas::simplify::DEFAULT_SIMPLIFY_ERROR_M)]
     simplify_error: f64,
@@ -169,6 +178,7 @@ impl BakeArgs {
             output: OutputSettings {
                 hdr: self.hdr,
                 glb: self.glb,
+                gltf_mode: self.gltf_mode,
             },
         })
     }
@@ -279,9 +289,16 @@ impl lumatlas::Observer for Verbose {
     }
 }
 
-/// The name of atlas `id` with an extension.
-fn atlas_file(id: AtlasId, extension: &str) -> String {
-    format!("atlas_{:02}.{extension}", id.0)
+/// The name of atlas `id`: `PREFIX_NN.EXTENSION`.
+fn atlas_file(prefix: &str, id: AtlasId, extension: &str) -> String {
+    format!("{prefix}_{:02}.{extension}", id.0)
+}
+
+fn write_failure(path: &Path, e: impl std::fmt::Display) -> BakeError {
+    BakeError::Write {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
 }
 
 fn bake(input: &Path, output: &Path, verbose: bool, settings: &Settings) -> Result<(), Failure> {
@@ -293,6 +310,22 @@ fn bake(input: &Path, output: &Path, verbose: bool, settings: &Settings) -> Resu
         ),
     };
     std::fs::create_dir_all(output).map_err(|e| caller("", e))?;
+    // The input is never overwritten: its folder may hold the names lumatlas writes.
+    let folder = input
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    if let (Ok(a), Ok(b)) = (folder.canonicalize(), output.canonicalize()) {
+        if a == b {
+            return Err(Failure {
+                kind: ErrorKind::Caller,
+                message: format!(
+                    "the output folder {} is the input's folder; choose another so the input is never overwritten",
+                    output.display()
+                ),
+            });
+        }
+    }
     let observer = Verbose {
         on: verbose,
         bar: std::sync::OnceLock::new(),
@@ -309,59 +342,147 @@ fn bake(input: &Path, output: &Path, verbose: bool, settings: &Settings) -> Resu
     for warning in scene.warnings.lines() {
         eprintln!("lumatlas: warning: {warning}");
     }
+
+    // The method: atlases of the quantity, for VRML and the unlit glTF.
     let hdr = settings.output.hdr;
-    let mut tonemap = None;
-    let mut sink = |id: AtlasId, image: &lumatlas::raster::AtlasImage| -> Result<(), BakeError> {
-        let tonemap = *tonemap.get_or_insert_with(|| {
-            lumatlas::tonemap::compute(&scene, settings.texture.quantity, &settings.tonemap)
-        });
-        let png = output.join(atlas_file(id, "png"));
-        lumatlas::raster::write_png(&png, image, &tonemap).map_err(|e| BakeError::Write {
-            path: png.clone(),
-            message: e.to_string(),
-        })?;
+    let mut sink = |id: AtlasId, image: &AtlasImage, tonemap: &ToneMap| -> Result<(), BakeError> {
+        let png = output.join(atlas_file("atlas", id, "png"));
+        lumatlas::raster::write_png(&png, image, tonemap).map_err(|e| write_failure(&png, e))?;
         if hdr {
-            let exr = output.join(atlas_file(id, "exr"));
-            lumatlas::raster::write_exr(&exr, image).map_err(|e| BakeError::Write {
-                path: exr.clone(),
-                message: e.to_string(),
-            })?;
+            let exr = output.join(atlas_file("atlas", id, "exr"));
+            lumatlas::raster::write_exr(&exr, image).map_err(|e| write_failure(&exr, e))?;
         }
         Ok(())
     };
     let baked =
         lumatlas::bake(&scene, settings, &observer, &mut sink).map_err(|e| (e.kind(), e))?;
-    let files: Vec<String> = (0..baked.layout.atlases.len())
-        .map(|i| atlas_file(AtlasId(i as u32), "png"))
-        .collect();
+    let files = |prefix: &str, n: usize| -> Vec<String> {
+        (0..n)
+            .map(|i| atlas_file(prefix, AtlasId(i as u32), "png"))
+            .collect()
+    };
+    let atlases = files("atlas", baked.layout.atlases.len());
+
     let start = Instant::now();
-    let mut mesh = lumatlas::output::build(&scene, &baked, lumatlas::output::Split::DoubleSided);
-    lumatlas::simplify::simplify(&mut mesh, settings.simplify.max_error_m);
     let write_error = |e: lumatlas::write::WriteError| Failure {
         kind: ErrorKind::Caller,
         message: e.to_string(),
     };
-    lumatlas::write::gltf::write(output, &mesh, &files, settings.output.glb)
-        .map_err(write_error)?;
-    lumatlas::write::vrml::write(output, &mesh, &files).map_err(write_error)?;
+    let mut mesh = lumatlas::output::build(&scene, &baked, Split::DoubleSided);
+    lumatlas::simplify::simplify(&mut mesh, settings.simplify.max_error_m);
+    lumatlas::write::vrml::write(output, &mesh, &atlases).map_err(write_error)?;
+    let mut lightmap_report = None;
+    match settings.output.gltf_mode {
+        GltfMode::Unlit => {
+            let look = Look::Unlit { atlases: &atlases };
+            lumatlas::write::gltf::write(output, &mesh, look, settings.output.glb)
+                .map_err(write_error)?;
+        }
+        GltfMode::Lightmap => {
+            lightmap_report = Some(lightmap(output, &scene, settings, &baked, &observer)?);
+        }
+    }
     let write_s = start.elapsed().as_secs_f64();
+    let gltf = if settings.output.glb {
+        "scene.glb"
+    } else {
+        "scene.gltf, scene.bin"
+    };
     observer.line(&format!(
-        "write: {}, scene.wrl with {} triangles ({write_s:.2} s)",
-        if settings.output.glb {
-            "scene.glb"
-        } else {
-            "scene.gltf, scene.bin"
-        },
+        "write: {gltf}, scene.wrl with {} triangles ({write_s:.2} s)",
         mesh.triangle_count()
     ));
+
     let timings = [("load".to_string(), load_s), ("write".to_string(), write_s)]
         .into_iter()
         .collect();
-    let mut report = lumatlas::report::build(input, &scene, &baked, &files, timings);
+    let mut report = lumatlas::report::build(input, &scene, &baked, &atlases, timings);
     report.triangles_out = mesh.triangle_count();
+    report.lightmap = lightmap_report;
     lumatlas::report::write(output, &report).map_err(|e| caller("report.json", e))?;
     observer.line(&format!("report: {}", output.join("report.json").display()));
     Ok(())
+}
+
+/// `--gltf-mode lightmap`: a second bake of illuminance alone (no texture detail, so far
+/// smaller atlases), the input's base colour textures exported, and `scene.gltf` with the input
+/// materials on TEXCOORD_0 and the illuminance atlases on TEXCOORD_1 through `MOZ_lightmap`.
+fn lightmap(
+    output: &Path,
+    scene: &lumatlas::Scene,
+    settings: &Settings,
+    main: &lumatlas::Baked,
+    observer: &Verbose,
+) -> Result<LightmapReport, Failure> {
+    let mut lm = settings.clone();
+    lm.texture.quantity = Quantity::Illuminance;
+    lm.tonemap = TonemapSettings::default();
+    let mut scale = 1.0f32;
+    let mut sink = |id: AtlasId, image: &AtlasImage, tonemap: &ToneMap| -> Result<(), BakeError> {
+        scale = tonemap.white;
+        let png = output.join(atlas_file("lightmap", id, "png"));
+        lumatlas::raster::write_png_linear(&png, image, tonemap.white)
+            .map_err(|e| write_failure(&png, e))
+    };
+    observer.line("lightmap: baking illuminance atlases");
+    let baked = lumatlas::bake(scene, &lm, observer, &mut sink).map_err(|e| (e.kind(), e))?;
+    let lightmaps: Vec<String> = (0..baked.layout.atlases.len())
+        .map(|i| atlas_file("lightmap", AtlasId(i as u32), "png"))
+        .collect();
+    // The input's base colour textures, as files beside the scene.
+    let mut textures = Vec::with_capacity(scene.textures.len());
+    for (i, texture) in scene.textures.iter().enumerate() {
+        let name = format!("texture_{i:02}.png");
+        let path = output.join(&name);
+        let temporary = path.with_extension("png.partial");
+        texture
+            .image
+            .save_with_format(&temporary, image::ImageFormat::Png)
+            .and_then(|_| std::fs::rename(&temporary, &path).map_err(image::ImageError::IoError))
+            .map_err(|e| Failure {
+                kind: ErrorKind::Caller,
+                message: format!("cannot write {}: {e}", path.display()),
+            })?;
+        textures.push(name);
+    }
+    let mut mesh = lumatlas::output::build(scene, &baked, Split::Material);
+    lumatlas::simplify::simplify(&mut mesh, settings.simplify.max_error_m);
+    let intensity = lightmap_intensity(scale, &main.tonemap);
+    let look = Look::Lightmap {
+        scene,
+        textures: &textures,
+        lightmaps: &lightmaps,
+        intensity,
+    };
+    lumatlas::write::gltf::write(output, &mesh, look, settings.output.glb).map_err(|e| {
+        Failure {
+            kind: ErrorKind::Caller,
+            message: e.to_string(),
+        }
+    })?;
+    Ok(LightmapReport {
+        files: lightmaps,
+        scale_lux: scale,
+        intensity,
+        triangles: mesh.triangle_count(),
+        atlases: baked
+            .layout
+            .atlases
+            .iter()
+            .map(|a| (a.width, a.height))
+            .collect(),
+    })
+}
+
+/// The `MOZ_lightmap` intensity (README, "Lightmap convention"): viewers show
+/// `texel × intensity × ρ/π`; a texel t means `t × scale` lux, so intensity `scale / L_white`
+/// shows ρE/π relative to the main bake's white luminance (white / π for an illuminance bake).
+fn lightmap_intensity(scale: f32, main: &ToneMap) -> f32 {
+    let white_luminance = match main.quantity {
+        Quantity::Luminance => main.white,
+        Quantity::Illuminance => main.white / std::f32::consts::PI,
+    };
+    scale / white_luminance
 }
 
 fn run(cli: Cli) -> Result<(), Failure> {

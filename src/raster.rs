@@ -179,6 +179,22 @@ pub fn write_png(
     std::fs::rename(&temporary, path).map_err(image::ImageError::IoError)
 }
 
+/// Writes the atlas as 8-bit linear RGB PNG, texel value t ∈ [0, 1] meaning `t × scale` in the
+/// quantity's units (a lightmap: no sRGB curve, see README "Lightmap convention"), atomically.
+pub fn write_png_linear(
+    path: &Path,
+    image: &AtlasImage,
+    scale: f32,
+) -> Result<(), image::ImageError> {
+    let rgb = image::RgbImage::from_fn(image.width, image.height, |x, y| {
+        let v = image.linear[(y * image.width + x) as usize] / scale;
+        image::Rgb([v.x, v.y, v.z].map(|c| (c * 255.0).round().clamp(0.0, 255.0) as u8))
+    });
+    let temporary = path.with_extension("png.partial");
+    rgb.save_with_format(&temporary, image::ImageFormat::Png)?;
+    std::fs::rename(&temporary, path).map_err(image::ImageError::IoError)
+}
+
 /// Writes the linear quantity as an OpenEXR file of f32 RGB (atomically).
 pub fn write_exr(path: &Path, image: &AtlasImage) -> Result<(), exr::error::Error> {
     let temporary = path.with_extension("exr.partial");

@@ -18,6 +18,20 @@ pub struct SizeBucket {
     pub charts: usize,
 }
 
+/// The lightmap bake of `--gltf-mode lightmap`.
+#[derive(Clone, Debug, Serialize)]
+pub struct LightmapReport {
+    pub files: Vec<String>,
+    /// Illuminance of a texel value of 1 (255), lux (README, "Lightmap convention").
+    pub scale_lux: f32,
+    /// The `MOZ_lightmap` intensity written.
+    pub intensity: f32,
+    /// Triangles of the lightmapped glTF.
+    pub triangles: usize,
+    /// (width, height) per lightmap atlas.
+    pub atlases: Vec<(u32, u32)>,
+}
+
 /// One atlas in the report.
 #[derive(Clone, Debug, Serialize)]
 pub struct AtlasReport {
@@ -60,6 +74,9 @@ pub struct Report {
     /// The group budget A the bisection settled on, texels.
     pub group_budget: u64,
     pub atlases: Vec<AtlasReport>,
+    /// Present with `--gltf-mode lightmap`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lightmap: Option<LightmapReport>,
     pub tonemap: ToneMap,
     /// Recoverable oddities of the input, by kind (only non-zero counts).
     pub warnings: BTreeMap<String, usize>,
@@ -109,6 +126,7 @@ pub fn build(
         triangles_in: scene.triangles.len(),
         vertices_in: scene.vertices.len(),
         triangles_out: 0,
+        lightmap: None,
         charts: baked.charts.len(),
         charts_tiled: {
             let mut sources: Vec<u32> = baked

@@ -42,6 +42,16 @@ impl Default for AtlasSettings {
     }
 }
 
+/// How the glTF output's materials show the bake.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum GltfMode {
+    /// `KHR_materials_unlit` with the baked atlas: every viewer shows the bake as is.
+    #[default]
+    Unlit,
+    /// The input's materials and textures, times an illuminance atlas (`MOZ_lightmap`).
+    Lightmap,
+}
+
 /// What is written besides the PNG atlases.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct OutputSettings {
@@ -49,6 +59,8 @@ pub struct OutputSettings {
     pub hdr: bool,
     /// Write `scene.glb` instead of `scene.gltf` + `scene.bin`. Default: false.
     pub glb: bool,
+    /// Default: unlit.
+    pub gltf_mode: GltfMode,
 }
 
 /// The coarser output mesh.

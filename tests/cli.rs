@@ -309,3 +309,70 @@ fn an_impossible_budget_fails_with_the_numbers() {
         "{stderr}"
     );
 }
+
+#[test]
+fn lightmap_mode_keeps_the_input_materials_and_adds_an_illuminance_atlas() {
+    let dir = temp("cornell-lightmap");
+    let out = lumatlas(&[
+        "bake",
+        repo("samples/cornell.glb").to_str().unwrap(),
+        "-o",
+        dir.to_str().unwrap(),
+        "--gltf-mode",
+        "lightmap",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let gltf: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("scene.gltf")).unwrap()).unwrap();
+    assert_eq!(gltf["extensionsUsed"], serde_json::json!(["MOZ_lightmap"]));
+    let materials = gltf["materials"].as_array().unwrap();
+    assert!(materials
+        .iter()
+        .any(|m| m["name"] == "FloorTiles"
+            && m["pbrMetallicRoughness"]["baseColorTexture"].is_object()));
+    for m in materials {
+        let lightmap = &m["extensions"]["MOZ_lightmap"];
+        assert_eq!(lightmap["texCoord"], 1);
+        assert!(lightmap["intensity"].as_f64().unwrap() > 0.0);
+        let image = &gltf["images"][gltf["textures"][lightmap["index"].as_u64().unwrap() as usize]
+            ["source"]
+            .as_u64()
+            .unwrap() as usize];
+        assert!(image["uri"].as_str().unwrap().starts_with("lightmap_"));
+    }
+    for mesh in gltf["meshes"].as_array().unwrap() {
+        let attributes = &mesh["primitives"][0]["attributes"];
+        assert!(attributes.get("TEXCOORD_0").is_some() && attributes.get("TEXCOORD_1").is_some());
+    }
+    // The floor's repeating texture is exported beside the scene.
+    assert!(dir.join("texture_00.png").exists() && dir.join("lightmap_00.png").exists());
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("report.json")).unwrap()).unwrap();
+    assert!(report["lightmap"]["scale_lux"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn the_input_folder_is_refused_as_output() {
+    let dir = temp("own-folder");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::copy(repo("samples/cornell.glb"), dir.join("scene.glb")).unwrap();
+    let out = lumatlas(&[
+        "bake",
+        dir.join("scene.glb").to_str().unwrap(),
+        "-o",
+        dir.to_str().unwrap(),
+        "--glb",
+    ]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(String::from_utf8(out.stderr)
+        .unwrap()
+        .contains("is the input's folder"));
+    assert_eq!(
+        std::fs::read(dir.join("scene.glb")).unwrap(),
+        std::fs::read(repo("samples/cornell.glb")).unwrap()
+    );
+}

@@ -94,7 +94,13 @@ fn vrml(mesh: &OutputMesh) -> String {
 fn gltf(mesh: &OutputMesh, name: &str) -> String {
     let dir = std::env::temp_dir().join(format!("lumatlas-writers-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    lumatlas::write::gltf::write(&dir, mesh, &images(), false).unwrap();
+    lumatlas::write::gltf::write(
+        &dir,
+        mesh,
+        lumatlas::write::gltf::Look::Unlit { atlases: &images() },
+        false,
+    )
+    .unwrap();
     let text = std::fs::read_to_string(dir.join("scene.gltf")).unwrap();
     let bin = std::fs::read(dir.join("scene.bin")).unwrap();
     format!(
@@ -139,7 +145,13 @@ fn gltf_two_charts_on_two_atlases() {
 fn glb_holds_the_same_document_with_the_buffer_inside() {
     let dir = std::env::temp_dir().join(format!("lumatlas-writers-{}-glb", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    lumatlas::write::gltf::write(&dir, &two_charts(), &images(), true).unwrap();
+    lumatlas::write::gltf::write(
+        &dir,
+        &two_charts(),
+        lumatlas::write::gltf::Look::Unlit { atlases: &images() },
+        true,
+    )
+    .unwrap();
     let bytes = std::fs::read(dir.join("scene.glb")).unwrap();
     let glb = gltf::binary::Glb::from_slice(&bytes).unwrap();
     let json: serde_json::Value = serde_json::from_slice(&glb.json).unwrap();

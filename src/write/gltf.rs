@@ -16,17 +16,30 @@ use gltf::json;
 use json::validation::{Checked::Valid, USize64};
 
 use crate::output::OutputMesh;
+use crate::scene::{Scene, Wrap};
 use crate::write::{atomic_write, WriteError};
 
+/// How parts look.
+#[derive(Clone, Copy, Debug)]
+pub enum Look<'a> {
+    /// `--gltf-mode unlit`: `KHR_materials_unlit`, the atlas (`atlases[atlas]` names its file) as
+    /// base colour texture.
+    Unlit { atlases: &'a [String] },
+    /// `--gltf-mode lightmap`: each part's input material with its base colour texture
+    /// (`textures[texture]` names the exported file) on TEXCOORD_0, and the illuminance atlas
+    /// (`lightmaps[atlas]`) on TEXCOORD_1 through `MOZ_lightmap` with `intensity`.
+    Lightmap {
+        scene: &'a Scene,
+        textures: &'a [String],
+        lightmaps: &'a [String],
+        intensity: f32,
+    },
+}
+
 /// Writes `scene.gltf` and `scene.bin` into `dir`, or `scene.glb` when `glb` is set (its
-/// images stay external files); `images[atlas]` names each atlas file.
-pub fn write(
-    dir: &Path,
-    mesh: &OutputMesh,
-    images: &[String],
-    glb: bool,
-) -> Result<(), WriteError> {
-    let (root, bin) = document(mesh, images, (!glb).then_some("scene.bin"));
+/// images stay external files).
+pub fn write(dir: &Path, mesh: &OutputMesh, look: Look, glb: bool) -> Result<(), WriteError> {
+    let (root, bin) = document(mesh, look, (!glb).then_some("scene.bin"));
     let mut value = serde_json::to_value(&root).map_err(|e| WriteError::Encode(e.to_string()))?;
     // Full-precision origin (see the module documentation).
     if let Some(nodes) = value.get_mut("nodes").and_then(|n| n.as_array_mut()) {
@@ -46,17 +59,16 @@ pub fn write(
 }
 
 /// The glTF document and its binary buffer (external as `bin_uri`, or the GLB's BIN chunk).
-pub fn document(
-    mesh: &OutputMesh,
-    images: &[String],
-    bin_uri: Option<&str>,
-) -> (json::Root, Vec<u8>) {
+pub fn document(mesh: &OutputMesh, look: Look, bin_uri: Option<&str>) -> (json::Root, Vec<u8>) {
     let mut root = json::Root {
         asset: json::Asset {
             generator: Some(concat!("lumatlas ", env!("CARGO_PKG_VERSION")).to_string()),
             ..Default::default()
         },
-        extensions_used: vec!["KHR_materials_unlit".to_string()],
+        extensions_used: vec![match look {
+            Look::Unlit { .. } => "KHR_materials_unlit".to_string(),
+            Look::Lightmap { .. } => "MOZ_lightmap".to_string(),
+        }],
         ..Default::default()
     };
     let mut bin: Vec<u8> = Vec::new();
@@ -67,61 +79,106 @@ pub fn document(
         extensions: None,
         extras: Default::default(),
     });
-    let sampler = root.push(json::texture::Sampler {
-        mag_filter: Some(Valid(json::texture::MagFilter::Linear)),
-        min_filter: Some(Valid(json::texture::MinFilter::Linear)),
-        wrap_s: Valid(json::texture::WrappingMode::ClampToEdge),
-        wrap_t: Valid(json::texture::WrappingMode::ClampToEdge),
-        ..Default::default()
-    });
-    // One texture per atlas used, one material per (atlas, double-sidedness).
-    let mut textures: BTreeMap<u32, json::Index<json::Texture>> = BTreeMap::new();
-    let mut nodes = Vec::new();
-    for part in &mesh.parts {
-        let texture = *textures.entry(part.atlas.0).or_insert_with(|| {
-            let image = root.push(json::Image {
-                buffer_view: None,
-                mime_type: None,
-                name: None,
-                uri: Some(images[part.atlas.0 as usize].clone()),
-                extensions: None,
-                extras: Default::default(),
-            });
-            root.push(json::Texture {
-                name: None,
-                sampler: Some(sampler),
-                source: image,
-                extensions: None,
-                extras: Default::default(),
-            })
-        });
-        let material = root.push(json::Material {
-            name: Some(format!(
-                "atlas_{:02}{}",
-                part.atlas.0,
-                if part.double_sided {
-                    "_double_sided"
-                } else {
-                    ""
-                }
-            )),
-            double_sided: part.double_sided,
-            pbr_metallic_roughness: json::material::PbrMetallicRoughness {
-                base_color_texture: Some(json::texture::Info {
-                    index: texture,
-                    tex_coord: 0,
+    let clamped = root.push(sampler(
+        json::texture::WrappingMode::ClampToEdge,
+        json::texture::WrappingMode::ClampToEdge,
+    ));
+    // Textures by file, made on first use.
+    let mut textures: BTreeMap<String, json::Index<json::Texture>> = BTreeMap::new();
+    let mut texture =
+        |root: &mut json::Root, file: &str, sampler: json::Index<json::texture::Sampler>| {
+            *textures.entry(file.to_string()).or_insert_with(|| {
+                let image = root.push(json::Image {
+                    buffer_view: None,
+                    mime_type: None,
+                    name: None,
+                    uri: Some(file.to_string()),
                     extensions: None,
                     extras: Default::default(),
-                }),
-                metallic_factor: json::material::StrengthFactor(0.0),
-                ..Default::default()
-            },
-            extensions: Some(json::extensions::material::Material {
-                unlit: Some(json::extensions::material::Unlit {}),
-                ..Default::default()
-            }),
-            ..Default::default()
-        });
+                });
+                root.push(json::Texture {
+                    name: None,
+                    sampler: Some(sampler),
+                    source: image,
+                    extensions: None,
+                    extras: Default::default(),
+                })
+            })
+        };
+    let info = |index| json::texture::Info {
+        index,
+        tex_coord: 0,
+        extensions: None,
+        extras: Default::default(),
+    };
+    let mut nodes = Vec::new();
+    for part in &mesh.parts {
+        let material = match look {
+            Look::Unlit { atlases } => {
+                let atlas = texture(&mut root, &atlases[part.atlas.0 as usize], clamped);
+                root.push(json::Material {
+                    name: Some(format!(
+                        "atlas_{:02}{}",
+                        part.atlas.0,
+                        if part.double_sided {
+                            "_double_sided"
+                        } else {
+                            ""
+                        }
+                    )),
+                    double_sided: part.double_sided,
+                    pbr_metallic_roughness: json::material::PbrMetallicRoughness {
+                        base_color_texture: Some(info(atlas)),
+                        metallic_factor: json::material::StrengthFactor(0.0),
+                        ..Default::default()
+                    },
+                    extensions: Some(json::extensions::material::Material {
+                        unlit: Some(json::extensions::material::Unlit {}),
+                        ..Default::default()
+                    }),
+                    ..Default::default()
+                })
+            }
+            Look::Lightmap {
+                scene,
+                textures: files,
+                lightmaps,
+                intensity,
+            } => {
+                let source = &scene.materials[part
+                    .material
+                    .expect("lightmap parts are split by material")
+                    .0 as usize];
+                let base = source.base_color_texture.map(|t| {
+                    let tex = &scene.textures[t.texture.0 as usize];
+                    let s = root.push(sampler(wrap(tex.wrap_s), wrap(tex.wrap_t)));
+                    info(texture(&mut root, &files[t.texture.0 as usize], s))
+                });
+                let lightmap = texture(&mut root, &lightmaps[part.atlas.0 as usize], clamped);
+                let mut others = serde_json::Map::new();
+                others.insert(
+                    "MOZ_lightmap".to_string(),
+                    serde_json::json!({ "index": lightmap.value(), "texCoord": 1, "intensity": intensity }),
+                );
+                root.push(json::Material {
+                    name: source.name.clone(),
+                    double_sided: source.double_sided,
+                    pbr_metallic_roughness: json::material::PbrMetallicRoughness {
+                        base_color_factor: json::material::PbrBaseColorFactor(
+                            source.base_color_factor.to_array(),
+                        ),
+                        base_color_texture: base,
+                        metallic_factor: json::material::StrengthFactor(0.0),
+                        ..Default::default()
+                    },
+                    extensions: Some(json::extensions::material::Material {
+                        others,
+                        ..Default::default()
+                    }),
+                    ..Default::default()
+                })
+            }
+        };
         let positions: Vec<f32> = part.positions.iter().flat_map(|p| p.to_array()).collect();
         let (min, max) = part.positions.iter().fold(
             ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]),
@@ -184,7 +241,25 @@ pub fn document(
         );
         let mut attributes = BTreeMap::new();
         attributes.insert(Valid(json::mesh::Semantic::Positions), position);
-        attributes.insert(Valid(json::mesh::Semantic::TexCoords(0)), uv);
+        if let Look::Lightmap { .. } = look {
+            // The input's UVs stay on set 0, the atlas moves to set 1.
+            let source: Vec<f32> = part.source_uvs.iter().flat_map(|t| t.to_array()).collect();
+            let source = accessor(
+                &mut root,
+                &mut bin,
+                buffer,
+                &f32_bytes(&source),
+                part.source_uvs.len(),
+                json::accessor::Type::Vec2,
+                json::accessor::ComponentType::F32,
+                None,
+                Some(json::buffer::Target::ArrayBuffer),
+            );
+            attributes.insert(Valid(json::mesh::Semantic::TexCoords(0)), source);
+            attributes.insert(Valid(json::mesh::Semantic::TexCoords(1)), uv);
+        } else {
+            attributes.insert(Valid(json::mesh::Semantic::TexCoords(0)), uv);
+        }
         let mesh_index = root.push(json::Mesh {
             name: Some(format!("atlas_{:02}", part.atlas.0)),
             primitives: vec![json::mesh::Primitive {
@@ -216,6 +291,27 @@ pub fn document(
     });
     root.scene = Some(scene);
     (root, bin)
+}
+
+fn sampler(
+    s: json::texture::WrappingMode,
+    t: json::texture::WrappingMode,
+) -> json::texture::Sampler {
+    json::texture::Sampler {
+        mag_filter: Some(Valid(json::texture::MagFilter::Linear)),
+        min_filter: Some(Valid(json::texture::MinFilter::Linear)),
+        wrap_s: Valid(s),
+        wrap_t: Valid(t),
+        ..Default::default()
+    }
+}
+
+fn wrap(mode: Wrap) -> json::texture::WrappingMode {
+    match mode {
+        Wrap::Repeat => json::texture::WrappingMode::Repeat,
+        Wrap::ClampToEdge => json::texture::WrappingMode::ClampToEdge,
+        Wrap::MirroredRepeat => json::texture::WrappingMode::MirroredRepeat,
+    }
 }
 
 fn f32_bytes(values: &[f32]) -> Vec<u8> {
