@@ -23,5 +23,6 @@ scripts/validate_gltf.sh --max-warnings 0 "$out/scene.gltf"
 lightmap="$(mktemp -d)"
 cargo run --release --quiet -- bake samples/room.glb -o "$lightmap" --gltf-mode lightmap
 scripts/validate_gltf.sh --max-warnings 0 "$lightmap/scene.gltf"
+"$(scripts/python_env.sh)" scripts/check_lightmap.py "$lightmap"
 scripts/render_vrml.sh "$out" "$out/view3dscene.png"
 python3 scripts/check_image.py "$out/view3dscene.png"
