@@ -522,4 +522,29 @@ mod tests {
         }
         assert!((area - 15.0).abs() < 1e-3, "{area}");
     }
+
+    #[test]
+    fn tiled_charts_share_vertices_so_they_simplify() {
+        let scene = strip(0.02, |i| if i % 2 == 0 { 0.0 } else { 1000.0 });
+        let baked = bake(&scene, &settings(), &Quiet, &mut |_, _, _| Ok(())).unwrap();
+        let mut mesh = output::build(&scene, &baked, output::Split::DoubleSided);
+        let before = mesh.triangle_count();
+        simplify::simplify(&mut mesh, 0.001);
+        assert!(
+            mesh.triangle_count() * 50 < before,
+            "{} of {before}",
+            mesh.triangle_count()
+        );
+        let area: f64 = mesh
+            .parts
+            .iter()
+            .flat_map(|p| {
+                p.triangles.iter().map(move |t| {
+                    let [a, b, c] = t.map(|i| p.positions[i as usize].as_dvec3());
+                    0.5 * (b - a).cross(c - a).length()
+                })
+            })
+            .sum();
+        assert!((area - 15.0).abs() < 1e-3, "{area}");
+    }
 }

@@ -134,6 +134,10 @@ fn add_chart(
             }
         }
         Some(_) => {
+            // Points are shared by plane position, to a millionth of the tile: clip points on an
+            // edge two triangles share differ only by rounding.
+            let scale = 1e-6 * chart.rect.size().max_element();
+            let mut index: HashMap<(i64, i64), u32> = HashMap::new();
             for &t in &chart.triangles {
                 let ids = scene.triangles[t as usize].vertices;
                 let corners = ids.map(|v| scene.vertices.position[v as usize].as_dvec3());
@@ -141,7 +145,6 @@ fn add_chart(
                 let plane = corners.map(|p| chart.projection.plane(p));
                 let mut polygon = charts::clip_to_rect(&plane, &chart.rect);
                 // A vertex on the border comes out twice: drop repeats (they make slivers).
-                let scale = 1e-6 * chart.rect.size().max_element();
                 polygon.dedup_by(|a, b| (*a - *b).length() <= scale);
                 while polygon.len() > 1
                     && (polygon[0] - polygon[polygon.len() - 1]).length() <= scale
@@ -152,28 +155,37 @@ fn add_chart(
                     continue;
                 }
                 let area = (plane[1] - plane[0]).perp_dot(plane[2] - plane[0]);
-                let base = part.positions.len() as u32;
-                for q in &polygon {
-                    // Barycentric coordinates of the clipped point in the source triangle.
-                    let b1 = (q - plane[0]).perp_dot(plane[2] - plane[0]) / area;
-                    let b2 = (plane[1] - plane[0]).perp_dot(q - plane[0]) / area;
-                    let p = corners[0]
-                        + (corners[1] - corners[0]) * b1
-                        + (corners[2] - corners[0]) * b2;
-                    part.positions.push(p.as_vec3());
-                    part.uvs.push(uv(*q));
-                    if part.material.is_some() {
-                        let (b1, b2) = (b1 as f32, b2 as f32);
-                        part.source_uvs.push(
-                            source[0] + (source[1] - source[0]) * b1 + (source[2] - source[0]) * b2,
-                        );
-                    }
-                }
+                let mut vertex = |q: DVec2, part: &mut Part| -> u32 {
+                    let key = ((q.x / scale).round() as i64, (q.y / scale).round() as i64);
+                    *index.entry(key).or_insert_with(|| {
+                        // Barycentric coordinates of the point in the source triangle.
+                        let b1 = (q - plane[0]).perp_dot(plane[2] - plane[0]) / area;
+                        let b2 = (plane[1] - plane[0]).perp_dot(q - plane[0]) / area;
+                        let p = corners[0]
+                            + (corners[1] - corners[0]) * b1
+                            + (corners[2] - corners[0]) * b2;
+                        part.positions.push(p.as_vec3());
+                        part.uvs.push(uv(q));
+                        if part.material.is_some() {
+                            let (b1, b2) = (b1 as f32, b2 as f32);
+                            part.source_uvs.push(
+                                source[0]
+                                    + (source[1] - source[0]) * b1
+                                    + (source[2] - source[0]) * b2,
+                            );
+                        }
+                        (part.positions.len() - 1) as u32
+                    })
+                };
+                let ids: Vec<u32> = polygon.iter().map(|&q| vertex(q, part)).collect();
                 for k in 1..polygon.len() - 1 {
                     let fan = (polygon[k] - polygon[0]).perp_dot(polygon[k + 1] - polygon[0]);
-                    if fan > scale * scale {
-                        part.triangles
-                            .push([base, base + k as u32, base + k as u32 + 1]);
+                    if fan > scale * scale
+                        && ids[0] != ids[k]
+                        && ids[k] != ids[k + 1]
+                        && ids[0] != ids[k + 1]
+                    {
+                        part.triangles.push([ids[0], ids[k], ids[k + 1]]);
                     }
                 }
             }
