@@ -20,6 +20,26 @@ fn temp(name: &str) -> PathBuf {
     dir.join(name)
 }
 
+/// Bakes a committed sample into a fresh folder with extra options; returns the folder and the
+/// parsed report (the run must succeed).
+fn bake_ok(sample: &str, folder: &str, options: &[&str]) -> (PathBuf, serde_json::Value) {
+    let dir = temp(folder);
+    let input = repo(&format!("samples/{sample}.glb"));
+    let mut args = vec!["bake", input.to_str().unwrap(), "-o", dir.to_str().unwrap()];
+    args.extend_from_slice(options);
+    let out = lumatlas(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    (dir.clone(), read_json(&dir.join("report.json")))
+}
+
+fn read_json(path: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
 #[test]
 fn inspect_prints_counts_and_statistics() {
     let out = lumatlas(&["inspect", repo("samples/room.glb").to_str().unwrap()]);
@@ -261,24 +281,11 @@ fn bake_refuses_bad_options_before_reading() {
 
 #[test]
 fn a_small_budget_scales_the_room_into_two_small_atlases() {
-    let dir = temp("room-small");
-    let out = lumatlas(&[
-        "bake",
-        repo("samples/room.glb").to_str().unwrap(),
-        "-o",
-        dir.to_str().unwrap(),
-        "--atlases",
-        "2",
-        "--atlas-size",
-        "512",
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let (_, report) = bake_ok(
+        "room",
+        "room-small",
+        &["--atlases", "2", "--atlas-size", "512"],
     );
-    let report: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(dir.join("report.json")).unwrap()).unwrap();
     assert!(report["scale_factor"].as_f64().unwrap() < 1.0);
     let atlases = report["atlases"].as_array().unwrap();
     assert!(atlases.len() <= 2);
@@ -312,22 +319,8 @@ fn an_impossible_budget_fails_with_the_numbers() {
 
 #[test]
 fn lightmap_mode_keeps_the_input_materials_and_adds_an_illuminance_atlas() {
-    let dir = temp("cornell-lightmap");
-    let out = lumatlas(&[
-        "bake",
-        repo("samples/cornell.glb").to_str().unwrap(),
-        "-o",
-        dir.to_str().unwrap(),
-        "--gltf-mode",
-        "lightmap",
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let gltf: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(dir.join("scene.gltf")).unwrap()).unwrap();
+    let (dir, report) = bake_ok("cornell", "cornell-lightmap", &["--gltf-mode", "lightmap"]);
+    let gltf = read_json(&dir.join("scene.gltf"));
     assert_eq!(gltf["extensionsUsed"], serde_json::json!(["MOZ_lightmap"]));
     let materials = gltf["materials"].as_array().unwrap();
     assert!(materials
@@ -350,8 +343,6 @@ fn lightmap_mode_keeps_the_input_materials_and_adds_an_illuminance_atlas() {
     }
     // The floor's repeating texture is exported beside the scene.
     assert!(dir.join("texture_00.png").exists() && dir.join("lightmap_00.png").exists());
-    let report: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(dir.join("report.json")).unwrap()).unwrap();
     assert!(report["lightmap"]["scale_lux"].as_f64().unwrap() > 0.0);
 }
 
