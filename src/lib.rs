@@ -18,6 +18,7 @@ pub mod error;
 pub mod group;
 pub mod inspect;
 pub mod layout;
+pub mod metrics;
 pub mod output;
 pub mod pack;
 pub mod raster;
@@ -58,6 +59,8 @@ pub struct Baked {
     pub useful: Vec<f64>,
     /// The padding the layout used, texels.
     pub layout_padding: u32,
+    /// The measured error of the atlases as written.
+    pub error: metrics::ErrorReport,
     /// Wall-clock seconds per stage.
     pub timings_s: BTreeMap<String, f64>,
 }
@@ -139,6 +142,15 @@ pub fn bake(
     // Stage 5 - bake each atlas from the source data, one at a time.
     let start = Instant::now();
     observer.baking(layout.atlases.iter().map(|a| a.charts.len() as u64).sum());
+    let probes = metrics::probes(
+        scene,
+        &charts,
+        &layout,
+        settings.atlas.padding,
+        &tonemap,
+        settings.texture.quantity,
+    );
+    let mut meter = metrics::ErrorMeter::new(probes);
     let mut useful = Vec::with_capacity(layout.atlases.len());
     for (i, atlas) in layout.atlases.iter().enumerate() {
         let image = raster::bake_atlas(
@@ -151,6 +163,7 @@ pub fn bake(
             &|| observer.baked_one(),
         );
         useful.push(image.useful());
+        meter.atlas(i as u32, &image, &tonemap);
         sink(AtlasId(i as u32), &image, &tonemap)?;
     }
     let s = start.elapsed().as_secs_f64();
@@ -159,6 +172,10 @@ pub fn bake(
         "bake: {} atlases written ({s:.2} s)",
         layout.atlases.len()
     ));
+    let start = Instant::now();
+    let error = meter.finish(scene, &charts, &tonemap);
+    timings_s.insert("error".to_string(), start.elapsed().as_secs_f64());
+    observer.stage(&error.line());
 
     Ok(Baked {
         charts,
@@ -168,6 +185,7 @@ pub fn bake(
         compressed,
         layout,
         useful,
+        error,
         layout_padding: settings.atlas.padding,
         timings_s,
     })
@@ -546,5 +564,22 @@ mod tests {
             })
             .sum();
         assert!((area - 15.0).abs() < 1e-3, "{area}");
+    }
+
+    #[test]
+    fn the_measured_error_is_rounding_for_a_constant_and_small_for_a_ramp() {
+        let (baked, _) = bake_images(&quad(|_| 400.0), &settings());
+        let e = &baked.error;
+        assert!(e.samples > 190_000, "{}", e.samples);
+        // Only the 8-bit rounding remains: at most half a level.
+        assert!(e.max <= 0.5 + 1e-3 && e.rmse <= 0.5, "{e:?}");
+        // A ramp away from black (where sRGB is steepest): compression keeps it within the
+        // threshold and the bilinear lookup follows it.
+        let (baked, _) = bake_images(&quad(|x| (200.0 + 800.0 * x) as f32), &settings());
+        assert!(
+            baked.error.psnr > 45.0 && baked.error.p999 < 4.0,
+            "{:?}",
+            baked.error
+        );
     }
 }

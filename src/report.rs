@@ -74,6 +74,8 @@ pub struct Report {
     /// The group budget A the bisection settled on, texels.
     pub group_budget: u64,
     pub atlases: Vec<AtlasReport>,
+    /// The measured error of the bake (see `metrics`).
+    pub error: crate::metrics::ErrorReport,
     /// Present with `--gltf-mode lightmap`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lightmap: Option<LightmapReport>,
@@ -127,6 +129,7 @@ pub fn build(
         vertices_in: scene.vertices.len(),
         triangles_out: 0,
         lightmap: None,
+        error: baked.error.clone(),
         charts: baked.charts.len(),
         charts_tiled: {
             let mut sources: Vec<u32> = baked

@@ -86,6 +86,39 @@ impl ToneMap {
     }
 }
 
+impl ToneMap {
+    /// The quantity a display value stands for: the inverse of [`ToneMap::display`] where it
+    /// does not clip.
+    pub fn linear_of(&self, display: Vec3) -> Vec3 {
+        let c = (display / 255.0)
+            .clamp(Vec3::ZERO, Vec3::ONE)
+            .map(srgb_to_linear);
+        match self.operator {
+            Operator::Linear => c * self.white,
+            Operator::Reinhard => {
+                let ld = luma(c);
+                if ld <= 0.0 {
+                    return Vec3::ZERO;
+                }
+                // Solve ld = l (1 + l / w²) / (1 + l) for l: l²/w² + l (1 − ld) − ld = 0.
+                let scale = REINHARD_KEY / self.log_average.unwrap_or(1.0);
+                let w2 = (self.white * scale).powi(2);
+                let (a, b) = (1.0 / w2, 1.0 - ld);
+                let l = (-b + (b * b + 4.0 * a * ld).sqrt()) / (2.0 * a);
+                c * (l / scale / ld)
+            }
+        }
+    }
+}
+
+fn srgb_to_linear(c: f32) -> f32 {
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
 /// Computes the tone map of a scene.
 pub fn compute(scene: &Scene, what: Quantity, settings: &TonemapSettings) -> ToneMap {
     let samples = surface_samples(scene, what);
@@ -216,6 +249,28 @@ mod tests {
         let far = ToneMap { white: 1e9, ..t };
         let expected = linear_to_srgb(0.18 / 1.18) * 255.0;
         assert!((far.display(Vec3::splat(10.0)).x - expected).abs() < 0.05);
+    }
+
+    #[test]
+    fn linear_of_inverts_display() {
+        let linear = linear(100.0);
+        let reinhard = ToneMap {
+            operator: Operator::Reinhard,
+            quantity: Quantity::Luminance,
+            white: 1000.0,
+            log_average: Some(10.0),
+        };
+        for t in [linear, reinhard] {
+            for q in [1.0f32, 10.0, 50.0, 99.0] {
+                let back = t.linear_of(t.display(Vec3::splat(q)));
+                assert!(
+                    (back.x - q).abs() < 1e-3 * q,
+                    "{:?}: {q} -> {}",
+                    t.operator,
+                    back.x
+                );
+            }
+        }
     }
 
     #[test]
