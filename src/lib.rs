@@ -63,6 +63,8 @@ pub struct Baked {
     pub error: metrics::ErrorReport,
     /// Wall-clock seconds per stage.
     pub timings_s: BTreeMap<String, f64>,
+    /// Peak resident memory per stage, bytes ("load": everything before the bake).
+    pub peak_rss_bytes: BTreeMap<String, u64>,
 }
 
 /// Hears about a bake as it goes.
@@ -88,6 +90,13 @@ pub fn bake(
     sink: &mut dyn FnMut(AtlasId, &raster::AtlasImage, &tonemap::ToneMap) -> Result<(), BakeError>,
 ) -> Result<Baked, BakeError> {
     let mut timings_s = BTreeMap::new();
+    // Peak memory per stage: the kernel's high-water mark is reset as each stage starts.
+    let mut peaks: BTreeMap<String, u64> = BTreeMap::new();
+    let mut peak = |name: &str| {
+        peaks.insert(name.to_string(), report::peak_rss_bytes());
+        report::reset_peak_rss();
+    };
+    peak("load");
     let mut timed = |name: &str, start: Instant| {
         let seconds = start.elapsed().as_secs_f64();
         timings_s.insert(name.to_string(), seconds);
@@ -98,6 +107,7 @@ pub fn bake(
     let start = Instant::now();
     let charts = charts::build(scene, &settings.charts);
     let s = timed("charts", start);
+    peak("charts");
     observer.stage(&format!(
         "charts: {} charts from {} triangles ({s:.2} s)",
         charts.len(),
@@ -108,6 +118,7 @@ pub fn bake(
     let start = Instant::now();
     let tonemap = tonemap::compute(scene, settings.texture.quantity, &settings.tonemap);
     let s = timed("tonemap", start);
+    peak("tonemap");
     observer.stage(&format!(
         "tonemap: {:?} {:?}, white {:.4} ({s:.2} s)",
         tonemap.operator, tonemap.quantity, tonemap.white
@@ -116,6 +127,8 @@ pub fn bake(
     // Stages 2 and 3 - chart textures and their compression.
     let (charts, resolutions, caps, compressed) =
         measure_charts(scene, charts, &tonemap, settings, &mut timings_s, observer);
+
+    peak("chart_textures_and_compress");
 
     // Stage 4 - grouping by bisection, fitting the budget, packing.
     let start = Instant::now();
@@ -131,6 +144,7 @@ pub fn bake(
         })
         .collect();
     let layout = layout::layout(&sizes, &settings.atlas, settings.compress.min_size)?;
+    peak("group_and_pack");
     let s = start.elapsed().as_secs_f64();
     timings_s.insert("group_and_pack".to_string(), s);
     observer.stage(&format!(
@@ -166,6 +180,7 @@ pub fn bake(
         meter.atlas(i as u32, &image, &tonemap);
         sink(AtlasId(i as u32), &image, &tonemap)?;
     }
+    peak("bake");
     let s = start.elapsed().as_secs_f64();
     timings_s.insert("bake".to_string(), s);
     observer.stage(&format!(
@@ -175,6 +190,7 @@ pub fn bake(
     let start = Instant::now();
     let error = meter.finish(scene, &charts, &tonemap);
     timings_s.insert("error".to_string(), start.elapsed().as_secs_f64());
+    peak("error");
     observer.stage(&error.line());
 
     Ok(Baked {
@@ -188,6 +204,7 @@ pub fn bake(
         error,
         layout_padding: settings.atlas.padding,
         timings_s,
+        peak_rss_bytes: peaks,
     })
 }
 

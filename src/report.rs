@@ -84,8 +84,11 @@ pub struct Report {
     pub warnings: BTreeMap<String, usize>,
     /// Wall-clock seconds per stage.
     pub timings_s: BTreeMap<String, f64>,
-    /// Peak resident memory of the process, bytes (Linux `VmHWM`; 0 where unknown).
+    /// Peak resident memory of the process, bytes (Linux `VmHWM`; 0 where unknown): the largest
+    /// of the stages'.
     pub peak_rss_bytes: u64,
+    /// Peak resident memory per stage, bytes.
+    pub peak_rss_bytes_by_stage: BTreeMap<String, u64>,
 }
 
 /// Builds the report of a bake; `files` names the atlas images, in atlas order.
@@ -180,11 +183,25 @@ pub fn build(
         tonemap: baked.tonemap,
         warnings,
         timings_s,
-        peak_rss_bytes: peak_rss_bytes(),
+        peak_rss_bytes: baked
+            .peak_rss_bytes
+            .values()
+            .copied()
+            .chain([peak_rss_bytes()])
+            .max()
+            .unwrap_or(0),
+        peak_rss_bytes_by_stage: baked.peak_rss_bytes.clone(),
     }
 }
 
-/// Peak resident set size so far, from `/proc/self/status`.
+/// Resets the kernel's peak resident set size of this process (Linux `clear_refs` 5), so the next
+/// [`peak_rss_bytes`] covers only what runs after; does nothing where that is unavailable.
+pub fn reset_peak_rss() {
+    let _ = std::fs::write("/proc/self/clear_refs", "5");
+}
+
+/// Peak resident set size since the start or the last [`reset_peak_rss`], from
+/// `/proc/self/status`.
 pub fn peak_rss_bytes() -> u64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
