@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The whole test suite: formatting and lints, the Rust tests, the Khronos glTF validator on the
-# samples and on a baked room, and the baked VRML rendered in a real VRML97 browser.
-# Installs what it needs (see validate_gltf.sh and render_vrml.sh).
+# samples and their bakes, the baked VRML in a real VRML97 browser, and the cross-checks with
+# other people's tools (trimesh, pyrender, view3dscene), including proof that they can fail.
+# Installs what it needs (see validate_gltf.sh, render_vrml.sh and python_env.sh).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -26,3 +27,10 @@ scripts/validate_gltf.sh --max-warnings 0 "$lightmap/scene.gltf"
 "$(scripts/python_env.sh)" scripts/check_lightmap.py "$lightmap"
 scripts/render_vrml.sh "$out" "$out/view3dscene.png"
 python3 scripts/check_image.py "$out/view3dscene.png"
+echo "== cross-checks with trimesh, pyrender and view3dscene"
+python="$(scripts/python_env.sh)"
+"$python" scripts/crosscheck.py samples/room.glb "$out"
+cornell="$(mktemp -d)"
+cargo run --release --quiet -- bake samples/cornell.glb -o "$cornell"
+# --selftest also corrupts copies of the output and requires each to fail the checks.
+"$python" scripts/crosscheck.py samples/cornell.glb "$cornell" --selftest
