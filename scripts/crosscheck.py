@@ -186,14 +186,15 @@ class Gltf:
             return im.convert("RGB")
 
     def stack_order(self):
-        """The default scene's nodes as a stack-based depth-first walk visits them."""
+        """The default scene's nodes in the order lumatlas places them: depth first, in file
+        order (its stack takes nodes reversed, so they pop in order)."""
         doc = self.doc
         scene = doc.get("scenes", [{}])[doc.get("scene", 0)]
-        stack, order = list(scene.get("nodes", [])), []
+        stack, order = list(reversed(scene.get("nodes", []))), []
         while stack:
             node = stack.pop()
             order.append(node)
-            stack.extend(doc["nodes"][node].get("children", []))
+            stack.extend(reversed(doc["nodes"][node].get("children", [])))
         return order
 
     def world_matrices(self):
@@ -364,8 +365,7 @@ class InputScene:
 
     def triangles(self, lumatlas_order=False):
         """All triangles: corners (n,3,3), E (n,3,3), UV (n,3,2) (NaN: untextured), material.
-        lumatlas_order: placements in the order lumatlas reads them (a depth-first walk with a
-        stack: the last root node first, then its last child first)."""
+        lumatlas_order: placements in the order lumatlas reads them (depth first, file order)."""
         primitives = self.primitives
         if lumatlas_order:
             rank = {node: k for k, node in enumerate(self.gltf.stack_order())}

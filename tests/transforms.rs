@@ -95,3 +95,15 @@ fn matrix_and_trs_agree() {
         );
     }
 }
+
+#[test]
+fn nodes_are_placed_in_file_order() {
+    let scene = lumatlas::scene::load(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/nested.gltf"),
+        &LoadOptions::default(),
+    )
+    .unwrap();
+    // Roots [A, C]: A's child B comes first, at z = 5; C's copy second, at z = 0.
+    assert!((scene.world_position(scene.triangles[0].vertices[0]).z - 5.0).abs() < 1e-9);
+    assert!(scene.world_position(scene.triangles[1].vertices[0]).z.abs() < 1e-9);
+}

@@ -294,8 +294,12 @@ fn placements<'a>(
         }
     };
     let mut out = Vec::new();
-    let mut stack: Vec<(gltf::Node, DMat4, usize)> =
-        roots.into_iter().map(|n| (n, DMat4::IDENTITY, 0)).collect();
+    // Depth first in file order: a stack pops last-first, so nodes go on it reversed.
+    let mut stack: Vec<(gltf::Node, DMat4, usize)> = roots
+        .into_iter()
+        .rev()
+        .map(|n| (n, DMat4::IDENTITY, 0))
+        .collect();
     while let Some((node, parent, depth)) = stack.pop() {
         if depth > transforms.len() {
             return Err(LoadError::NodeTransform {
@@ -308,7 +312,8 @@ fn placements<'a>(
         if let Some(mesh) = node.mesh() {
             out.push((mesh, world));
         }
-        for child in node.children() {
+        let children: Vec<gltf::Node> = node.children().collect();
+        for child in children.into_iter().rev() {
             stack.push((child, world, depth + 1));
         }
     }
