@@ -17,7 +17,7 @@ use crate::layout::Layout;
 use crate::raster::{atlas_uv, AtlasImage};
 use crate::scene::Scene;
 use crate::shading::{quantity, Quantity};
-use crate::tonemap::{SplitMix, ToneMap};
+use crate::tonemap::ToneMap;
 
 /// Points at which the error is measured.
 pub const ERROR_SAMPLES: usize = 200_000;
@@ -61,24 +61,9 @@ pub fn probes(
             placement[placed.chart] = Some((a as u32, *placed, (atlas.width, atlas.height)));
         }
     }
-    let mut cumulative = Vec::with_capacity(scene.triangles.len());
-    let mut total = 0.0f64;
-    for t in &scene.triangles {
-        total += scene.triangle_area(t);
-        cumulative.push(total);
-    }
-    let mut rng = SplitMix(0x5eed_e440);
     let mut out = Vec::with_capacity(ERROR_SAMPLES);
-    for _ in 0..ERROR_SAMPLES {
-        let target = rng.unit() * total;
-        let t = cumulative
-            .partition_point(|&c| c < target)
-            .min(scene.triangles.len() - 1);
-        let (mut r1, mut r2) = (rng.unit(), rng.unit());
-        if r1 + r2 > 1.0 {
-            (r1, r2) = (1.0 - r1, 1.0 - r2);
-        }
-        let b = Vec3::new((1.0 - r1 - r2) as f32, r1 as f32, r2 as f32);
+    for (t, b) in crate::shading::area_uniform_points(scene, ERROR_SAMPLES, 0x5eed_e440) {
+        let t = t as usize;
         let [p0, p1, p2] = scene.triangles[t]
             .vertices
             .map(|v| scene.vertices.position[v as usize].as_dvec3());

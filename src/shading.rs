@@ -105,6 +105,35 @@ pub fn quantity(scene: &Scene, t: u32, b: Vec3, quantity: Quantity) -> Vec3 {
     }
 }
 
+/// `count` area-uniform points of the surface as (triangle, barycentric weights), from a
+/// SplitMix64 generator seeded with `seed`: per point one draw picks the triangle by cumulative
+/// area, two more the barycentrics (reflected into the triangle). Deterministic.
+pub fn area_uniform_points(scene: &Scene, count: usize, seed: u64) -> Vec<(u32, Vec3)> {
+    let mut cumulative = Vec::with_capacity(scene.triangles.len());
+    let mut total = 0.0f64;
+    for t in &scene.triangles {
+        total += scene.triangle_area(t);
+        cumulative.push(total);
+    }
+    let mut rng = crate::tonemap::SplitMix(seed);
+    (0..count)
+        .map(|_| {
+            let target = rng.unit() * total;
+            let t = cumulative
+                .partition_point(|&c| c < target)
+                .min(scene.triangles.len() - 1);
+            let (mut r1, mut r2) = (rng.unit(), rng.unit());
+            if r1 + r2 > 1.0 {
+                (r1, r2) = (1.0 - r1, 1.0 - r2);
+            }
+            (
+                t as u32,
+                Vec3::new((1.0 - r1 - r2) as f32, r1 as f32, r2 as f32),
+            )
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -160,28 +160,11 @@ fn weighted_percentile(values: &[(f32, f32)], fraction: f64) -> f32 {
 }
 
 /// The quantity at area-uniform points of the surface, each with weight 1 (the sampling already
-/// follows area). Deterministic: a fixed-seed generator.
+/// follows area).
 fn surface_samples(scene: &Scene, what: Quantity) -> Vec<(Vec3, f32)> {
-    let mut cumulative = Vec::with_capacity(scene.triangles.len());
-    let mut total = 0.0f64;
-    for t in &scene.triangles {
-        total += scene.triangle_area(t);
-        cumulative.push(total);
-    }
-    let mut rng = SplitMix(0x1ab5_ca1e);
-    (0..STATISTIC_SAMPLES)
-        .map(|_| {
-            let target = rng.unit() * total;
-            let t = cumulative
-                .partition_point(|&c| c < target)
-                .min(scene.triangles.len() - 1);
-            let (mut r1, mut r2) = (rng.unit(), rng.unit());
-            if r1 + r2 > 1.0 {
-                (r1, r2) = (1.0 - r1, 1.0 - r2);
-            }
-            let b = Vec3::new((1.0 - r1 - r2) as f32, r1 as f32, r2 as f32);
-            (quantity(scene, t as u32, b, what), 1.0)
-        })
+    crate::shading::area_uniform_points(scene, STATISTIC_SAMPLES, 0x1ab5_ca1e)
+        .into_iter()
+        .map(|(t, b)| (quantity(scene, t, b, what), 1.0))
         .collect()
 }
 
