@@ -16,7 +16,7 @@ use crate::charts::Chart;
 use crate::layout::Layout;
 use crate::raster::{atlas_uv, AtlasImage};
 use crate::scene::Scene;
-use crate::shading::{quantity, Quantity};
+use crate::shading::{luma, quantity, Quantity};
 use crate::tonemap::ToneMap;
 
 /// Points at which the error is measured.
@@ -228,10 +228,6 @@ impl ErrorMeter {
             worst_charts,
         }
     }
-}
-
-fn luma(c: Vec3) -> f32 {
-    0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
 }
 
 /// One of the worst charts.

@@ -18,19 +18,24 @@ pub enum Quantity {
     Illuminance,
 }
 
+/// sRGB-encoded [0, 1] to linear [0, 1].
+pub fn srgb_to_linear(c: f32) -> f32 {
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
 /// sRGB-encoded 8-bit value to linear, by table.
-fn srgb_to_linear_table() -> &'static [f32; 256] {
+pub fn srgb8_to_linear(c: u8) -> f32 {
     static TABLE: std::sync::OnceLock<[f32; 256]> = std::sync::OnceLock::new();
-    TABLE.get_or_init(|| {
-        std::array::from_fn(|i| {
-            let c = i as f32 / 255.0;
-            if c <= 0.04045 {
-                c / 12.92
-            } else {
-                ((c + 0.055) / 1.055).powf(2.4)
-            }
-        })
-    })
+    TABLE.get_or_init(|| std::array::from_fn(|i| srgb_to_linear(i as f32 / 255.0)))[c as usize]
+}
+
+/// Relative luminance of linear RGB (Rec. 709 weights).
+pub fn luma(c: Vec3) -> f32 {
+    0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
 }
 
 /// Linear [0, 1] to sRGB-encoded [0, 1].
@@ -67,16 +72,15 @@ pub fn texture_lookup(texture: &Texture, uv: Vec2) -> Vec3 {
     let x = uv.x * w as f32 - 0.5;
     let y = uv.y * h as f32 - 0.5;
     let (fx, fy) = (x - x.floor(), y - y.floor());
-    let table = srgb_to_linear_table();
     let texel = |dx: f32, dy: f32| {
         let px = texture.image.get_pixel(
             wrap(x + dx, w, texture.wrap_s),
             wrap(y + dy, h, texture.wrap_t),
         );
         Vec3::new(
-            table[px[0] as usize],
-            table[px[1] as usize],
-            table[px[2] as usize],
+            srgb8_to_linear(px[0]),
+            srgb8_to_linear(px[1]),
+            srgb8_to_linear(px[2]),
         )
     };
     let top = texel(0.0, 0.0).lerp(texel(1.0, 0.0), fx);
@@ -115,7 +119,7 @@ pub fn area_uniform_points(scene: &Scene, count: usize, seed: u64) -> Vec<(u32, 
         total += scene.triangle_area(t);
         cumulative.push(total);
     }
-    let mut rng = crate::tonemap::SplitMix(seed);
+    let mut rng = SplitMix(seed);
     (0..count)
         .map(|_| {
             let target = rng.unit() * total;
@@ -132,6 +136,24 @@ pub fn area_uniform_points(scene: &Scene, count: usize, seed: u64) -> Vec<(u32, 
             )
         })
         .collect()
+}
+
+/// SplitMix64, for deterministic sampling.
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1).
+    fn unit(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
 }
 
 #[cfg(test)]
@@ -171,9 +193,8 @@ mod tests {
 
     #[test]
     fn srgb_round_trip() {
-        let table = srgb_to_linear_table();
-        for i in [0usize, 1, 50, 128, 200, 255] {
-            assert!((linear_to_srgb(table[i]) * 255.0 - i as f32).abs() < 1e-3);
+        for i in [0u8, 1, 50, 128, 200, 255] {
+            assert!((linear_to_srgb(srgb8_to_linear(i)) * 255.0 - i as f32).abs() < 1e-3);
         }
     }
 }

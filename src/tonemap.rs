@@ -6,7 +6,7 @@
 use glam::Vec3;
 
 use crate::scene::Scene;
-use crate::shading::{linear_to_srgb, quantity, Quantity};
+use crate::shading::{linear_to_srgb, luma, quantity, srgb_to_linear, Quantity};
 
 /// Area-uniform points for the statistics.
 pub const STATISTIC_SAMPLES: usize = 100_000;
@@ -60,10 +60,6 @@ pub struct ToneMap {
     pub log_average: Option<f32>,
 }
 
-fn luma(c: Vec3) -> f32 {
-    0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
-}
-
 impl ToneMap {
     /// Linear quantity to display values: sRGB-encoded, 0–255 per channel (not rounded).
     pub fn display(&self, q: Vec3) -> Vec3 {
@@ -111,30 +107,22 @@ impl ToneMap {
     }
 }
 
-fn srgb_to_linear(c: f32) -> f32 {
-    if c <= 0.04045 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
-}
-
 /// Computes the tone map of a scene.
 pub fn compute(scene: &Scene, what: Quantity, settings: &TonemapSettings) -> ToneMap {
-    let samples = surface_samples(scene, what);
-    let lumas: Vec<(f32, f32)> = samples.iter().map(|&(q, w)| (luma(q), w)).collect();
+    // Area-uniform points: plain statistics over them are statistics over the surface area.
+    let lumas: Vec<f32> =
+        crate::shading::area_uniform_points(scene, STATISTIC_SAMPLES, 0x1ab5_ca1e)
+            .into_iter()
+            .map(|(t, b)| luma(quantity(scene, t, b, what)))
+            .collect();
     let white = match settings.white {
         White::Value(v) => v,
-        White::Auto => weighted_percentile(&lumas, AUTO_WHITE_PERCENTILE),
+        White::Auto => percentile(&lumas, AUTO_WHITE_PERCENTILE),
     }
     .max(f32::MIN_POSITIVE);
     let log_average = (settings.operator == Operator::Reinhard).then(|| {
-        let total: f64 = lumas.iter().map(|&(_, w)| w as f64).sum();
-        let sum: f64 = lumas
-            .iter()
-            .map(|&(l, w)| w as f64 * ((LOG_DELTA + l) as f64).ln())
-            .sum();
-        (sum / total).exp() as f32
+        let sum: f64 = lumas.iter().map(|&l| ((LOG_DELTA + l) as f64).ln()).sum();
+        (sum / lumas.len() as f64).exp() as f32
     });
     ToneMap {
         operator: settings.operator,
@@ -144,46 +132,13 @@ pub fn compute(scene: &Scene, what: Quantity, settings: &TonemapSettings) -> Ton
     }
 }
 
-/// The value below which `fraction` of the weight lies.
-fn weighted_percentile(values: &[(f32, f32)], fraction: f64) -> f32 {
+/// The smallest value with at least `fraction` of the values at or below it.
+fn percentile(values: &[f32], fraction: f64) -> f32 {
     let mut sorted = values.to_vec();
-    sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let total: f64 = sorted.iter().map(|&(_, w)| w as f64).sum();
-    let mut acc = 0.0;
-    for &(v, w) in &sorted {
-        acc += w as f64;
-        if acc >= fraction * total {
-            return v;
-        }
-    }
-    sorted.last().map_or(1.0, |s| s.0)
-}
-
-/// The quantity at area-uniform points of the surface, each with weight 1 (the sampling already
-/// follows area).
-fn surface_samples(scene: &Scene, what: Quantity) -> Vec<(Vec3, f32)> {
-    crate::shading::area_uniform_points(scene, STATISTIC_SAMPLES, 0x1ab5_ca1e)
-        .into_iter()
-        .map(|(t, b)| (quantity(scene, t, b, what), 1.0))
-        .collect()
-}
-
-/// SplitMix64, for deterministic sampling.
-pub(crate) struct SplitMix(pub u64);
-
-impl SplitMix {
-    pub fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1).
-    pub fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
+    sorted.sort_by(f32::total_cmp);
+    let target = fraction * sorted.len() as f64;
+    let k = (0..sorted.len()).find(|&k| (k + 1) as f64 >= target);
+    k.map_or(1.0, |k| sorted[k])
 }
 
 #[cfg(test)]
@@ -257,10 +212,10 @@ mod tests {
     }
 
     #[test]
-    fn weighted_percentile_follows_weights() {
-        let v = [(1.0, 1.0), (2.0, 1.0), (3.0, 8.0)];
-        assert_eq!(weighted_percentile(&v, 0.1), 1.0);
-        assert_eq!(weighted_percentile(&v, 0.2), 2.0);
-        assert_eq!(weighted_percentile(&v, 0.99), 3.0);
+    fn percentile_counts_values() {
+        let v = [1.0, 2.0, 3.0, 3.0, 3.0, 3.0, 3.0, 3.0, 3.0, 3.0];
+        assert_eq!(percentile(&v, 0.1), 1.0);
+        assert_eq!(percentile(&v, 0.2), 2.0);
+        assert_eq!(percentile(&v, 0.99), 3.0);
     }
 }

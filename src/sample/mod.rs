@@ -115,14 +115,7 @@ impl SampleMaterial {
             return self.color;
         };
         let image = pattern.image();
-        let decode = |c: u8| {
-            let c = c as f32 / 255.0;
-            if c <= 0.04045 {
-                c / 12.92
-            } else {
-                ((c + 0.055) / 1.055).powf(2.4)
-            }
-        };
+        let decode = crate::shading::srgb8_to_linear;
         let sum = image.pixels().fold(Vec3::ZERO, |acc, p| {
             acc + Vec3::new(decode(p[0]), decode(p[1]), decode(p[2]))
         });

@@ -16,6 +16,7 @@ use rayon::prelude::*;
 
 use super::light::Lighting;
 use super::surface::Surface;
+use crate::shading::luma;
 
 /// How finely to mesh.
 #[derive(Clone, Copy, Debug)]
@@ -168,10 +169,6 @@ impl Samples<'_> {
             priority: worst * self.lattice.cell_side(cell),
         })
     }
-}
-
-fn luma(e: Vec3) -> f32 {
-    0.2126 * e.x + 0.7152 * e.y + 0.0722 * e.z
 }
 
 /// A split worth making, with its urgency.
