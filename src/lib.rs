@@ -67,6 +67,15 @@ pub struct Baked {
     pub peak_rss_bytes: BTreeMap<String, u64>,
 }
 
+/// One baked atlas, as the sink receives it.
+pub struct BakedAtlas<'a> {
+    /// The linear quantity.
+    pub image: &'a raster::AtlasImage,
+    /// The tone-mapped 8-bit sRGB image its PNG holds (and the error was measured on).
+    pub display: &'a image::RgbImage,
+    pub tonemap: &'a tonemap::ToneMap,
+}
+
 /// Hears about a bake as it goes.
 pub trait Observer: Sync {
     /// One line per finished stage.
@@ -81,13 +90,13 @@ pub trait Observer: Sync {
 pub struct Quiet;
 impl Observer for Quiet {}
 
-/// Runs the method on a loaded scene. Each baked atlas goes to `sink` (with the scene's tone
-/// map) as soon as it is done, so only one atlas is held at a time.
+/// Runs the method on a loaded scene. Each baked atlas goes to `sink` as soon as it is done,
+/// so only one atlas is held at a time.
 pub fn bake(
     scene: &Scene,
     settings: &Settings,
     observer: &dyn Observer,
-    sink: &mut dyn FnMut(AtlasId, &raster::AtlasImage, &tonemap::ToneMap) -> Result<(), BakeError>,
+    sink: &mut dyn FnMut(AtlasId, &BakedAtlas) -> Result<(), BakeError>,
 ) -> Result<Baked, BakeError> {
     let mut timings_s = BTreeMap::new();
     // Peak memory per stage: the kernel's high-water mark is reset as each stage starts.
@@ -177,8 +186,16 @@ pub fn bake(
             &|| observer.baked_one(),
         );
         useful.push(image.useful());
-        meter.atlas(i as u32, &image, &tonemap);
-        sink(AtlasId(i as u32), &image, &tonemap)?;
+        let display = raster::display_rgb8(&image, &tonemap);
+        meter.atlas(i as u32, &display);
+        sink(
+            AtlasId(i as u32),
+            &BakedAtlas {
+                image: &image,
+                display: &display,
+                tonemap: &tonemap,
+            },
+        )?;
     }
     peak("bake");
     let s = start.elapsed().as_secs_f64();
@@ -361,7 +378,7 @@ mod tests {
     #[test]
     fn a_long_chart_that_compresses_into_an_atlas_stays_whole() {
         let scene = strip(1.0, |_| 300.0);
-        let baked = bake(&scene, &settings(), &Quiet, &mut |_, _, _| Ok(())).unwrap();
+        let baked = bake(&scene, &settings(), &Quiet, &mut |_, _| Ok(())).unwrap();
         assert_eq!(baked.charts.len(), 1);
         assert_eq!(baked.charts[0].tile, None);
         let r = baked.resolutions[0];
@@ -375,7 +392,7 @@ mod tests {
     fn a_long_chart_that_cannot_compress_is_tiled() {
         // Vertices every 2 cm alternating dark and bright: 1 cm texels alternate 250 and 750 lux.
         let scene = strip(0.02, |i| if i % 2 == 0 { 0.0 } else { 1000.0 });
-        let baked = bake(&scene, &settings(), &Quiet, &mut |_, _, _| Ok(())).unwrap();
+        let baked = bake(&scene, &settings(), &Quiet, &mut |_, _| Ok(())).unwrap();
         assert_eq!(
             baked.charts.len(),
             2,
@@ -403,7 +420,8 @@ mod tests {
 
     fn bake_images(scene: &Scene, settings: &Settings) -> (Baked, Vec<raster::AtlasImage>) {
         let mut images = Vec::new();
-        let baked = bake(scene, settings, &Quiet, &mut |_, image, _| {
+        let baked = bake(scene, settings, &Quiet, &mut |_, atlas| {
+            let image = atlas.image;
             images.push(raster::AtlasImage {
                 width: image.width,
                 height: image.height,
@@ -480,7 +498,7 @@ mod tests {
         let mut s = Settings::default();
         s.atlas.atlases = 2;
         s.atlas.atlas_size = 512;
-        let baked = bake(&scene, &s, &Quiet, &mut |_, _, _| Ok(())).unwrap();
+        let baked = bake(&scene, &s, &Quiet, &mut |_, _| Ok(())).unwrap();
         assert!(baked.layout.atlases.len() <= 2);
         let pad = s.atlas.padding as f64;
         for atlas in &baked.layout.atlases {
@@ -539,7 +557,7 @@ mod tests {
     #[test]
     fn the_output_mesh_clips_tiles_and_keeps_the_surface() {
         let scene = strip(0.02, |i| if i % 2 == 0 { 0.0 } else { 1000.0 });
-        let baked = bake(&scene, &settings(), &Quiet, &mut |_, _, _| Ok(())).unwrap();
+        let baked = bake(&scene, &settings(), &Quiet, &mut |_, _| Ok(())).unwrap();
         assert!(baked.charts.iter().all(|c| c.tile.is_some()));
         let mesh = output::build(&scene, &baked, output::Split::DoubleSided);
         let mut area = 0.0f64;
@@ -561,7 +579,7 @@ mod tests {
     #[test]
     fn tiled_charts_share_vertices_so_they_simplify() {
         let scene = strip(0.02, |i| if i % 2 == 0 { 0.0 } else { 1000.0 });
-        let baked = bake(&scene, &settings(), &Quiet, &mut |_, _, _| Ok(())).unwrap();
+        let baked = bake(&scene, &settings(), &Quiet, &mut |_, _| Ok(())).unwrap();
         let mut mesh = output::build(&scene, &baked, output::Split::DoubleSided);
         let before = mesh.triangle_count();
         simplify::simplify(&mut mesh, 0.001);

@@ -10,7 +10,6 @@ use lumatlas::charts::ChartSettings;
 use lumatlas::compress::CompressSettings;
 use lumatlas::error::ErrorKind;
 use lumatlas::output::Split;
-use lumatlas::raster::AtlasImage;
 use lumatlas::report::LightmapReport;
 use lumatlas::scene::{LoadOptions, MissingIlluminance};
 use lumatlas::settings::AtlasSettings;
@@ -19,7 +18,7 @@ use lumatlas::shading::Quantity;
 use lumatlas::tonemap::ToneMap;
 use lumatlas::tonemap::{Operator, TonemapSettings, White};
 use lumatlas::write::gltf::Look;
-use lumatlas::{AtlasId, BakeError, Settings};
+use lumatlas::{AtlasId, BakeError, BakedAtlas, Settings};
 
 #[derive(Parser)]
 #[command(
@@ -345,12 +344,12 @@ fn bake(input: &Path, output: &Path, verbose: bool, settings: &Settings) -> Resu
 
     // The method: atlases of the quantity, for VRML and the unlit glTF.
     let hdr = settings.output.hdr;
-    let mut sink = |id: AtlasId, image: &AtlasImage, tonemap: &ToneMap| -> Result<(), BakeError> {
+    let mut sink = |id: AtlasId, atlas: &BakedAtlas| -> Result<(), BakeError> {
         let png = output.join(atlas_file("atlas", id, "png"));
-        lumatlas::raster::write_png(&png, image, tonemap).map_err(|e| write_failure(&png, e))?;
+        lumatlas::write::write_png(&png, atlas.display).map_err(|e| write_failure(&png, e))?;
         if hdr {
             let exr = output.join(atlas_file("atlas", id, "exr"));
-            lumatlas::raster::write_exr(&exr, image).map_err(|e| write_failure(&exr, e))?;
+            lumatlas::raster::write_exr(&exr, atlas.image).map_err(|e| write_failure(&exr, e))?;
         }
         Ok(())
     };
@@ -399,7 +398,10 @@ fn bake(input: &Path, output: &Path, verbose: bool, settings: &Settings) -> Resu
     let mut report = lumatlas::report::build(input, &scene, &baked, &atlases, timings);
     report.triangles_out = mesh.triangle_count();
     report.lightmap = lightmap_report;
-    lumatlas::report::write(output, &report).map_err(|e| caller("report.json", e))?;
+    lumatlas::report::write(output, &report).map_err(|e| Failure {
+        kind: ErrorKind::Caller,
+        message: e.to_string(),
+    })?;
     observer.line(&format!("report: {}", output.join("report.json").display()));
     Ok(())
 }
@@ -417,12 +419,10 @@ fn lightmap(
     let mut lm = settings.clone();
     lm.texture.quantity = Quantity::Illuminance;
     lm.tonemap = TonemapSettings::default();
-    let mut scale = 1.0f32;
-    let mut sink = |id: AtlasId, image: &AtlasImage, tonemap: &ToneMap| -> Result<(), BakeError> {
-        scale = tonemap.white;
+    let mut sink = |id: AtlasId, atlas: &BakedAtlas| -> Result<(), BakeError> {
         let png = output.join(atlas_file("lightmap", id, "png"));
-        lumatlas::raster::write_png_linear(&png, image, tonemap.white)
-            .map_err(|e| write_failure(&png, e))
+        let lightmap = lumatlas::raster::linear_rgb8(atlas.image, atlas.tonemap.white);
+        lumatlas::write::write_png(&png, &lightmap).map_err(|e| write_failure(&png, e))
     };
     observer.line("lightmap: baking illuminance atlases");
     let baked = lumatlas::bake(scene, &lm, observer, &mut sink).map_err(|e| (e.kind(), e))?;
@@ -433,20 +433,15 @@ fn lightmap(
     let mut textures = Vec::with_capacity(scene.textures.len());
     for (i, texture) in scene.textures.iter().enumerate() {
         let name = format!("texture_{i:02}.png");
-        let path = output.join(&name);
-        let temporary = path.with_extension("png.partial");
-        texture
-            .image
-            .save_with_format(&temporary, image::ImageFormat::Png)
-            .and_then(|_| std::fs::rename(&temporary, &path).map_err(image::ImageError::IoError))
-            .map_err(|e| Failure {
-                kind: ErrorKind::Caller,
-                message: format!("cannot write {}: {e}", path.display()),
-            })?;
+        lumatlas::write::write_png(&output.join(&name), &texture.image).map_err(|e| Failure {
+            kind: ErrorKind::Caller,
+            message: e.to_string(),
+        })?;
         textures.push(name);
     }
     let mut mesh = lumatlas::output::build(scene, &baked, Split::Material);
     lumatlas::simplify::simplify(&mut mesh, settings.simplify.max_error_m);
+    let scale = baked.tonemap.white;
     let intensity = lightmap_intensity(scale, &main.tonemap);
     let look = Look::Lightmap {
         scene,

@@ -14,7 +14,7 @@ use glam::{DVec3, Vec2, Vec3};
 
 use crate::charts::Chart;
 use crate::layout::Layout;
-use crate::raster::{atlas_uv, AtlasImage};
+use crate::raster::atlas_uv;
 use crate::scene::Scene;
 use crate::shading::{luma, quantity, Quantity};
 use crate::tonemap::ToneMap;
@@ -92,9 +92,9 @@ pub fn probes(
     out
 }
 
-/// Bilinear, clamp-to-edge lookup of rounded display values (as written to the PNG).
-fn lookup(image: &AtlasImage, display: &[[u8; 3]], uv: Vec2) -> Vec3 {
-    let (w, h) = (image.width as i64, image.height as i64);
+/// Bilinear, clamp-to-edge lookup of the 8-bit display image (as written to the PNG).
+fn lookup(display: &image::RgbImage, uv: Vec2) -> Vec3 {
+    let (w, h) = (display.width() as i64, display.height() as i64);
     let x = uv.x * w as f32 - 0.5;
     let y = uv.y * h as f32 - 0.5;
     let (x0, y0) = (x.floor(), y.floor());
@@ -102,7 +102,7 @@ fn lookup(image: &AtlasImage, display: &[[u8; 3]], uv: Vec2) -> Vec3 {
     let texel = |dx: i64, dy: i64| {
         let cx = (x0 as i64 + dx).clamp(0, w - 1);
         let cy = (y0 as i64 + dy).clamp(0, h - 1);
-        Vec3::from(display[(cy * w + cx) as usize].map(f32::from))
+        Vec3::from(display.get_pixel(cx as u32, cy as u32).0.map(f32::from))
     };
     let top = texel(0, 0).lerp(texel(1, 0), fx);
     let bottom = texel(0, 1).lerp(texel(1, 1), fx);
@@ -122,21 +122,11 @@ impl ErrorMeter {
         ErrorMeter { probes, baked }
     }
 
-    /// Measures the probes that fall in atlas `atlas`, from its image as the PNG writer rounds it.
-    pub fn atlas(&mut self, atlas: u32, image: &AtlasImage, tonemap: &ToneMap) {
-        let display: Vec<[u8; 3]> = image
-            .linear
-            .iter()
-            .map(|v| {
-                tonemap
-                    .display(*v)
-                    .to_array()
-                    .map(|c| c.round().clamp(0.0, 255.0) as u8)
-            })
-            .collect();
+    /// Measures the probes that fall in atlas `atlas`, from its 8-bit display image.
+    pub fn atlas(&mut self, atlas: u32, display: &image::RgbImage) {
         for (probe, baked) in self.probes.iter().zip(&mut self.baked) {
             if probe.atlas == atlas {
-                *baked = Some(lookup(image, &display, probe.uv));
+                *baked = Some(lookup(display, probe.uv));
             }
         }
     }

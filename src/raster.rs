@@ -25,6 +25,7 @@ use crate::layout::{AtlasLayout, Placed};
 use crate::scene::Scene;
 use crate::shading::Quantity;
 use crate::tonemap::ToneMap;
+use crate::write::{atomic_write, WriteError};
 
 /// A baked atlas in linear units.
 pub struct AtlasImage {
@@ -164,46 +165,43 @@ pub fn dilate(image: &mut AtlasImage) {
     }
 }
 
-/// Writes the tone-mapped atlas as 8-bit sRGB RGB PNG (atomically).
-pub fn write_png(
-    path: &Path,
-    image: &AtlasImage,
-    tonemap: &ToneMap,
-) -> Result<(), image::ImageError> {
-    let rgb = image::RgbImage::from_fn(image.width, image.height, |x, y| {
+/// The atlas as its PNG holds it: the tone map's display values, 8-bit sRGB, rounded. The
+/// error measurement reads the same image, so it sees what a viewer sees.
+pub fn display_rgb8(image: &AtlasImage, tonemap: &ToneMap) -> image::RgbImage {
+    image::RgbImage::from_fn(image.width, image.height, |x, y| {
         let d = tonemap.display(image.linear[(y * image.width + x) as usize]);
-        image::Rgb([d.x, d.y, d.z].map(|c| c.round().clamp(0.0, 255.0) as u8))
-    });
-    let temporary = path.with_extension("png.partial");
-    rgb.save_with_format(&temporary, image::ImageFormat::Png)?;
-    std::fs::rename(&temporary, path).map_err(image::ImageError::IoError)
+        image::Rgb(d.to_array().map(|c| c.round().clamp(0.0, 255.0) as u8))
+    })
 }
 
-/// Writes the atlas as 8-bit linear RGB PNG, texel value t ∈ [0, 1] meaning `t × scale` in the
-/// quantity's units (a lightmap: no sRGB curve, see README "Lightmap convention"), atomically.
-pub fn write_png_linear(
-    path: &Path,
-    image: &AtlasImage,
-    scale: f32,
-) -> Result<(), image::ImageError> {
-    let rgb = image::RgbImage::from_fn(image.width, image.height, |x, y| {
+/// The atlas as an 8-bit linear lightmap: texel value t ∈ [0, 1] means `t × scale` in the
+/// quantity's units (no sRGB curve; README "Lightmap convention").
+pub fn linear_rgb8(image: &AtlasImage, scale: f32) -> image::RgbImage {
+    image::RgbImage::from_fn(image.width, image.height, |x, y| {
         let v = image.linear[(y * image.width + x) as usize] / scale;
-        image::Rgb([v.x, v.y, v.z].map(|c| (c * 255.0).round().clamp(0.0, 255.0) as u8))
-    });
-    let temporary = path.with_extension("png.partial");
-    rgb.save_with_format(&temporary, image::ImageFormat::Png)?;
-    std::fs::rename(&temporary, path).map_err(image::ImageError::IoError)
+        image::Rgb(
+            v.to_array()
+                .map(|c| (c * 255.0).round().clamp(0.0, 255.0) as u8),
+        )
+    })
 }
 
 /// Writes the linear quantity as an OpenEXR file of f32 RGB (atomically).
-pub fn write_exr(path: &Path, image: &AtlasImage) -> Result<(), exr::error::Error> {
-    let temporary = path.with_extension("exr.partial");
+pub fn write_exr(path: &Path, image: &AtlasImage) -> Result<(), WriteError> {
     let w = image.width as usize;
-    exr::prelude::write_rgb_file(&temporary, w, image.height as usize, |x, y| {
-        let v = image.linear[y * w + x];
-        (v.x, v.y, v.z)
-    })?;
-    std::fs::rename(&temporary, path).map_err(exr::error::Error::from)
+    let channels =
+        exr::prelude::SpecificChannels::rgb(|exr::math::Vec2(x, y): exr::math::Vec2<usize>| {
+            let v = image.linear[y * w + x];
+            (v.x, v.y, v.z)
+        });
+    let exr_image = exr::prelude::Image::from_channels((w, image.height as usize), channels);
+    atomic_write(path, |writer| {
+        use exr::prelude::WritableImage;
+        exr_image
+            .write()
+            .to_buffered(writer)
+            .map_err(std::io::Error::other)
+    })
 }
 
 #[cfg(test)]

@@ -2,6 +2,7 @@
 //! (README, "report.json"); later stages add keys, none is renamed.
 
 use std::collections::BTreeMap;
+use std::io::Write;
 use std::path::Path;
 
 use serde::Serialize;
@@ -215,9 +216,8 @@ pub fn peak_rss_bytes() -> u64 {
 }
 
 /// Writes `report.json` into `dir` atomically (a temporary name, then a rename).
-pub fn write(dir: &Path, report: &Report) -> std::io::Result<()> {
-    let text = serde_json::to_string_pretty(report).map_err(std::io::Error::other)?;
-    let temporary = dir.join("report.json.partial");
-    std::fs::write(&temporary, text + "\n")?;
-    std::fs::rename(&temporary, dir.join("report.json"))
+pub fn write(dir: &Path, report: &Report) -> Result<(), crate::write::WriteError> {
+    let text = serde_json::to_string_pretty(report)
+        .map_err(|e| crate::write::WriteError::Encode(e.to_string()))?;
+    crate::write::atomic_write(&dir.join("report.json"), |w| writeln!(w, "{text}"))
 }

@@ -183,14 +183,12 @@ pub fn generate(sample: &SampleName) -> Result<(Vec<u8>, SampleStats), SampleErr
 /// Generates a sample and writes it to `path` (atomically: a partial file never has its name).
 pub fn write(sample: &SampleName, path: &Path) -> Result<SampleStats, SampleError> {
     let (bytes, stats) = generate(sample)?;
-    let write_error = |source| SampleError::Write {
-        path: path.to_path_buf(),
-        source,
-    };
-    let mut temporary = path.as_os_str().to_owned();
-    temporary.push(".partial");
-    std::fs::write(&temporary, &bytes).map_err(write_error)?;
-    std::fs::rename(&temporary, path).map_err(write_error)?;
+    crate::write::atomic_write(path, |w| std::io::Write::write_all(w, &bytes)).map_err(
+        |e| match e {
+            crate::write::WriteError::Io { path, source } => SampleError::Write { path, source },
+            crate::write::WriteError::Encode(message) => SampleError::Encode(message),
+        },
+    )?;
     Ok(stats)
 }
 

@@ -35,6 +35,22 @@ pub fn glb_bytes(json: &[u8], bin: Vec<u8>) -> Vec<u8> {
     glb.to_vec().expect("writing to memory cannot fail")
 }
 
+/// Writes an image as PNG, atomically.
+pub fn write_png<P>(
+    path: &Path,
+    image: &image::ImageBuffer<P, Vec<P::Subpixel>>,
+) -> Result<(), WriteError>
+where
+    P: image::PixelWithColorType,
+    [P::Subpixel]: image::EncodableLayout,
+{
+    atomic_write(path, |w| {
+        image
+            .write_to(w, image::ImageFormat::Png)
+            .map_err(std::io::Error::other)
+    })
+}
+
 /// Writes `path` through a buffered writer into `path.partial`, renamed to `path` once complete:
 /// a failure never leaves a partial file under the real name.
 pub fn atomic_write(
