@@ -631,6 +631,18 @@ pub fn tile(scene: &Scene, chart: &Chart, texel_m: f64, max_side: u32) -> Vec<Ch
     tiles
 }
 
+/// How many stage-1 charts of a chart list were cut into tiles.
+pub fn tiled_count(charts: &[Chart]) -> usize {
+    let mut sources: Vec<u32> = charts
+        .iter()
+        .filter(|c| c.tile.is_some())
+        .map(|c| c.source.0)
+        .collect();
+    sources.sort_unstable();
+    sources.dedup();
+    sources.len()
+}
+
 fn triangle_normal(scene: &Scene, t: u32) -> DVec3 {
     let [a, b, c] = scene.triangles[t as usize]
         .vertices

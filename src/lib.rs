@@ -282,15 +282,9 @@ fn measure_charts(
     }
     let full: u64 = resolutions.iter().map(|r| r.texels()).sum();
     let tiles = charts.iter().filter(|c| c.tile.is_some()).count();
-    let mut sources: Vec<u32> = charts
-        .iter()
-        .filter(|c| c.tile.is_some())
-        .map(|c| c.source.0)
-        .collect();
-    sources.dedup();
     observer.stage(&format!(
         "chart textures: {full} texels at full resolution; {} charts cut into {tiles} tiles ({:.2} s)",
-        sources.len(),
+        charts::tiled_count(&charts),
         wall * share
     ));
     let small: u64 = compressed

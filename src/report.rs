@@ -135,17 +135,7 @@ pub fn build(
         lightmap: None,
         error: baked.error.clone(),
         charts: baked.charts.len(),
-        charts_tiled: {
-            let mut sources: Vec<u32> = baked
-                .charts
-                .iter()
-                .filter(|c| c.tile.is_some())
-                .map(|c| c.source.0)
-                .collect();
-            sources.sort_unstable();
-            sources.dedup();
-            sources.len()
-        },
+        charts_tiled: crate::charts::tiled_count(&baked.charts),
         texels_full: baked.resolutions.iter().map(|r| r.texels()).sum(),
         texels_compressed: baked
             .compressed
