@@ -363,19 +363,15 @@ fn bake(input: &Path, output: &Path, verbose: bool, settings: &Settings) -> Resu
     let atlases = files("atlas", baked.layout.atlases.len());
 
     let start = Instant::now();
-    let write_error = |e: lumatlas::write::WriteError| Failure {
-        kind: ErrorKind::Caller,
-        message: e.to_string(),
-    };
     let mut mesh = lumatlas::output::build(&scene, &baked, Split::DoubleSided);
     lumatlas::simplify::simplify(&mut mesh, settings.simplify.max_error_m);
-    lumatlas::write::vrml::write(output, &mesh, &atlases).map_err(write_error)?;
+    lumatlas::write::vrml::write(output, &mesh, &atlases).map_err(|e| (ErrorKind::Caller, e))?;
     let mut lightmap_report = None;
     match settings.output.gltf_mode {
         GltfMode::Unlit => {
             let look = Look::Unlit { atlases: &atlases };
             lumatlas::write::gltf::write(output, &mesh, look, settings.output.glb)
-                .map_err(write_error)?;
+                .map_err(|e| (ErrorKind::Caller, e))?;
         }
         GltfMode::Lightmap => {
             lightmap_report = Some(lightmap(output, &scene, settings, &baked, &observer)?);
@@ -398,10 +394,7 @@ fn bake(input: &Path, output: &Path, verbose: bool, settings: &Settings) -> Resu
     let mut report = lumatlas::report::build(input, &scene, &baked, &atlases, timings);
     report.triangles_out = mesh.triangle_count();
     report.lightmap = lightmap_report;
-    lumatlas::report::write(output, &report).map_err(|e| Failure {
-        kind: ErrorKind::Caller,
-        message: e.to_string(),
-    })?;
+    lumatlas::report::write(output, &report).map_err(|e| (ErrorKind::Caller, e))?;
     observer.line(&format!("report: {}", output.join("report.json").display()));
     Ok(())
 }
@@ -433,10 +426,8 @@ fn lightmap(
     let mut textures = Vec::with_capacity(scene.textures.len());
     for (i, texture) in scene.textures.iter().enumerate() {
         let name = format!("texture_{i:02}.png");
-        lumatlas::write::write_png(&output.join(&name), &texture.image).map_err(|e| Failure {
-            kind: ErrorKind::Caller,
-            message: e.to_string(),
-        })?;
+        lumatlas::write::write_png(&output.join(&name), &texture.image)
+            .map_err(|e| (ErrorKind::Caller, e))?;
         textures.push(name);
     }
     let mut mesh = lumatlas::output::build(scene, &baked, Split::Material);
@@ -449,12 +440,8 @@ fn lightmap(
         lightmaps: &lightmaps,
         intensity,
     };
-    lumatlas::write::gltf::write(output, &mesh, look, settings.output.glb).map_err(|e| {
-        Failure {
-            kind: ErrorKind::Caller,
-            message: e.to_string(),
-        }
-    })?;
+    lumatlas::write::gltf::write(output, &mesh, look, settings.output.glb)
+        .map_err(|e| (ErrorKind::Caller, e))?;
     Ok(LightmapReport {
         files: lightmaps,
         scale_lux: scale,
