@@ -923,6 +923,21 @@ class Results:
         return value
 
 
+def compare_views(results, check, k, path, left, right, min_psnr, note):
+    """One render comparison: PSNR and coverage mismatch of two (image, mask, label) renders
+    against their bars, a side-by-side PNG at `path`, and the result recorded."""
+    (a, mask_a, label_a), (b, mask_b, label_b) = left, right
+    psnr, mismatch = compare(a, mask_a, b, mask_b)
+    side_by_side(path, a, mask_a, b, mask_b, [label_a, label_b, f"|diff| 0-64 levels, PSNR {psnr:.1f} dB"])
+    ok = psnr >= min_psnr and mismatch <= MAX_COVERAGE_MISMATCH
+    results.record(
+        check,
+        ok,
+        f"view {k}: PSNR {psnr:.2f} dB (bar {min_psnr}), coverage mismatch "
+        f"{mismatch:.2%} (bar {MAX_COVERAGE_MISMATCH:.0%}){note}; {path}",
+    )
+
+
 def render_checks(renderer, results, scene, tonemap, tm_scene, outdir, folder, args):
     """Checks 2 and 4, view by view."""
     width, height = args.size
@@ -940,22 +955,10 @@ def render_checks(renderer, results, scene, tonemap, tm_scene, outdir, folder, a
             results.record(f"input|baked {name}", False, "no baked render (trimesh could not load scene.gltf)")
             continue
         baked, baked_mask = renderer.render(baked_scene, pose, yfov)
-        psnr, mismatch = compare(reference, ref_mask, baked, baked_mask)
-        path = os.path.join(folder, f"view_{k}_input_vs_baked.png")
-        side_by_side(
-            path,
-            reference,
-            ref_mask,
-            baked,
-            baked_mask,
-            [f"input, per-vertex ({name})", "baked glTF (pyrender)", f"|diff| 0-64 levels, PSNR {psnr:.1f} dB"],
-        )
-        ok = psnr >= MIN_PSNR_INPUT_VS_BAKED and mismatch <= MAX_COVERAGE_MISMATCH
-        results.record(
-            f"input|baked {name}",
-            ok,
-            f"view {k}: PSNR {psnr:.2f} dB (bar {MIN_PSNR_INPUT_VS_BAKED}), coverage mismatch "
-            f"{mismatch:.2%} (bar {MAX_COVERAGE_MISMATCH:.0%}), {ref_mask.mean():.0%} covered; {path}",
+        compare_views(
+            results, f"input|baked {name}", k, os.path.join(folder, f"view_{k}_input_vs_baked.png"),
+            (reference, ref_mask, f"input, per-vertex ({name})"), (baked, baked_mask, "baked glTF (pyrender)"),
+            MIN_PSNR_INPUT_VS_BAKED, f", {ref_mask.mean():.0%} covered",
         )
 
         if args.no_vrml:
@@ -967,22 +970,10 @@ def render_checks(renderer, results, scene, tonemap, tm_scene, outdir, folder, a
         if rendered is None:
             continue
         vrml, vrml_mask = rendered
-        psnr, mismatch = compare(baked, baked_mask, vrml, vrml_mask)
-        path = os.path.join(folder, f"view_{k}_gltf_vs_vrml.png")
-        side_by_side(
-            path,
-            baked,
-            baked_mask,
-            vrml,
-            vrml_mask,
-            [f"baked glTF, pyrender ({name})", "scene.wrl, view3dscene", f"|diff| 0-64 levels, PSNR {psnr:.1f} dB"],
-        )
-        ok = psnr >= MIN_PSNR_GLTF_VS_VRML and mismatch <= MAX_COVERAGE_MISMATCH
-        results.record(
-            f"gltf|vrml {name}",
-            ok,
-            f"view {k}: PSNR {psnr:.2f} dB (bar {MIN_PSNR_GLTF_VS_VRML}), coverage mismatch "
-            f"{mismatch:.2%} (bar {MAX_COVERAGE_MISMATCH:.0%}); {path}",
+        compare_views(
+            results, f"gltf|vrml {name}", k, os.path.join(folder, f"view_{k}_gltf_vs_vrml.png"),
+            (baked, baked_mask, f"baked glTF, pyrender ({name})"), (vrml, vrml_mask, "scene.wrl, view3dscene"),
+            MIN_PSNR_GLTF_VS_VRML, "",
         )
 
 
