@@ -140,8 +140,6 @@ pub fn bake_atlas(
 /// neighbour's halfway.
 pub fn dilate(image: &mut AtlasImage, mut filled: Vec<bool>) {
     let (w, h) = (image.width as i64, image.height as i64);
-    let mut frontier: Vec<usize> = (0..filled.len()).filter(|&i| filled[i]).collect();
-    let mut queued = filled.clone();
     let neighbours = |i: usize| {
         let (x, y) = ((i as i64) % w, (i as i64) / w);
         (-1..=1)
@@ -149,6 +147,22 @@ pub fn dilate(image: &mut AtlasImage, mut filled: Vec<bool>) {
             .filter(move |&(nx, ny)| (nx, ny) != (x, y) && nx >= 0 && ny >= 0 && nx < w && ny < h)
             .map(move |(nx, ny)| (ny * w + nx) as usize)
     };
+    // Only filled texels beside an empty one can start a ring (scanned without dividing).
+    let (wu, hu) = (w as usize, h as usize);
+    let mut frontier = Vec::new();
+    for y in 0..hu {
+        for x in 0..wu {
+            let beside_empty = || {
+                (y.saturating_sub(1)..(y + 2).min(hu)).any(|ny| {
+                    (x.saturating_sub(1)..(x + 2).min(wu)).any(|nx| !filled[ny * wu + nx])
+                })
+            };
+            if filled[y * wu + x] && beside_empty() {
+                frontier.push(y * wu + x);
+            }
+        }
+    }
+    let mut queued = filled.clone();
     while !frontier.is_empty() {
         let mut ring = Vec::new();
         for &i in &frontier {

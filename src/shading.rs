@@ -29,8 +29,12 @@ pub fn srgb_to_linear(c: f32) -> f32 {
 
 /// sRGB-encoded 8-bit value to linear, by table.
 pub fn srgb8_to_linear(c: u8) -> f32 {
+    srgb8_table()[c as usize]
+}
+
+fn srgb8_table() -> &'static [f32; 256] {
     static TABLE: std::sync::OnceLock<[f32; 256]> = std::sync::OnceLock::new();
-    TABLE.get_or_init(|| std::array::from_fn(|i| srgb_to_linear(i as f32 / 255.0)))[c as usize]
+    TABLE.get_or_init(|| std::array::from_fn(|i| srgb_to_linear(i as f32 / 255.0)))
 }
 
 /// Relative luminance of linear RGB (Rec. 709 weights).
@@ -47,15 +51,47 @@ pub fn linear_to_srgb(c: f32) -> f32 {
     }
 }
 
+/// `c.floor()` without the library call x86-64's baseline makes of it (no rounding
+/// instruction before SSE4.1): the same value for every `c` (−0 may come out as +0), and 0 for
+/// NaN, which `as i64` makes of NaN anyway. Texture lookups spent a third of their time there.
+#[inline]
+fn floor(c: f32) -> f32 {
+    if c.abs() >= 8_388_608.0 {
+        return c; // 2²³ and beyond: already an integer (or infinite)
+    }
+    let t = c as i32 as f32;
+    if t > c {
+        t - 1.0
+    } else {
+        t
+    }
+}
+
 /// The texel index a coordinate (in texels) falls in, under a wrap mode.
+#[inline]
 pub fn wrap(coordinate: f32, size: u32, mode: Wrap) -> u32 {
+    wrap_index(floor(coordinate) as i64, size, mode)
+}
+
+/// Texel index `i` under a wrap mode.
+#[inline]
+fn wrap_index(i: i64, size: u32, mode: Wrap) -> u32 {
     let n = size as i64;
-    let i = coordinate.floor() as i64;
+    // rem_euclid without the division where it is not needed (a power-of-two period is a mask).
+    let modulo = |i: i64, m: i64| {
+        if (0..m).contains(&i) {
+            i
+        } else if m & (m - 1) == 0 {
+            i & (m - 1)
+        } else {
+            i.rem_euclid(m)
+        }
+    };
     let wrapped = match mode {
         Wrap::ClampToEdge => i.clamp(0, n - 1),
-        Wrap::Repeat => i.rem_euclid(n),
+        Wrap::Repeat => modulo(i, n),
         Wrap::MirroredRepeat => {
-            let period = i.rem_euclid(2 * n);
+            let period = modulo(i, 2 * n);
             if period < n {
                 period
             } else {
@@ -72,20 +108,29 @@ pub fn texture_lookup(texture: &Texture, uv: Vec2) -> Vec3 {
     let (w, h) = texture.image.dimensions();
     let x = uv.x * w as f32 - 0.5;
     let y = uv.y * h as f32 - 0.5;
-    let (fx, fy) = (x - x.floor(), y - y.floor());
-    let texel = |dx: f32, dy: f32| {
-        let px = texture.image.get_pixel(
-            wrap(x + dx, w, texture.wrap_s),
-            wrap(y + dy, h, texture.wrap_t),
-        );
+    let (x0, y0) = (floor(x), floor(y));
+    let (fx, fy) = (x - x0, y - y0);
+    // wrap(x) is wrap_index(floor(x)); x + 1 is floored on its own, as f32 rounding has it.
+    let columns = [
+        wrap_index(x0 as i64, w, texture.wrap_s),
+        wrap(x + 1.0, w, texture.wrap_s),
+    ];
+    let rows = [
+        wrap_index(y0 as i64, h, texture.wrap_t),
+        wrap(y + 1.0, h, texture.wrap_t),
+    ];
+    let (decode, rgba) = (srgb8_table(), texture.image.as_raw());
+    let texel = |column: u32, row: u32| {
+        let i = 4 * (row as usize * w as usize + column as usize);
+        let px = &rgba[i..i + 3];
         Vec3::new(
-            srgb8_to_linear(px[0]),
-            srgb8_to_linear(px[1]),
-            srgb8_to_linear(px[2]),
+            decode[px[0] as usize],
+            decode[px[1] as usize],
+            decode[px[2] as usize],
         )
     };
-    let top = texel(0.0, 0.0).lerp(texel(1.0, 0.0), fx);
-    let bottom = texel(0.0, 1.0).lerp(texel(1.0, 1.0), fx);
+    let top = texel(columns[0], rows[0]).lerp(texel(columns[1], rows[0]), fx);
+    let bottom = texel(columns[0], rows[1]).lerp(texel(columns[1], rows[1]), fx);
     top.lerp(bottom, fy)
 }
 
@@ -204,6 +249,48 @@ mod tests {
         assert_eq!(texture_lookup(&t, Vec2::new(0.25, 7.0)), Vec3::ZERO);
         let m = checker(Wrap::MirroredRepeat, Wrap::MirroredRepeat);
         assert_eq!(texture_lookup(&m, Vec2::new(1.25, 0.25)), Vec3::ZERO);
+    }
+
+    #[test]
+    fn floor_is_the_standard_librarys() {
+        for c in [
+            0.0f32,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            2.999_999_8,
+            -2.999_999_8,
+            -1e-30,
+            1e-30,
+            8_388_607.5,
+            -8_388_607.5,
+            8_388_608.0,
+            1e20,
+            -1e20,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+        ] {
+            assert_eq!(floor(c), c.floor(), "{c}");
+        }
+        assert_eq!(floor(f32::NAN) as i64, f32::NAN.floor() as i64);
+    }
+
+    #[test]
+    fn wrap_is_rem_euclid() {
+        for size in [1u32, 3, 4, 256] {
+            for c in [
+                -1000.5f32, -257.0, -4.5, -1.0, -0.25, 0.0, 0.5, 3.0, 255.9, 256.0, 1e4,
+            ] {
+                let n = size as i64;
+                let i = c.floor() as i64;
+                assert_eq!(wrap(c, size, Wrap::Repeat) as i64, i.rem_euclid(n));
+                let m = i.rem_euclid(2 * n);
+                let mirrored = if m < n { m } else { 2 * n - 1 - m };
+                assert_eq!(wrap(c, size, Wrap::MirroredRepeat) as i64, mirrored);
+            }
+        }
     }
 
     #[test]
