@@ -63,6 +63,13 @@ pub struct ToneMap {
 impl ToneMap {
     /// Linear quantity to display values: sRGB-encoded, 0–255 per channel (not rounded).
     pub fn display(&self, q: Vec3) -> Vec3 {
+        self.tone(q).map(linear_to_srgb) * 255.0
+    }
+
+    /// The operator alone: linear quantity to linear display values in [0, 1] (before the sRGB
+    /// curve of [`ToneMap::display`]).
+    #[inline]
+    pub fn tone(&self, q: Vec3) -> Vec3 {
         let linear = match self.operator {
             Operator::Linear => q / self.white,
             Operator::Reinhard => {
@@ -78,7 +85,7 @@ impl ToneMap {
                 }
             }
         };
-        linear.clamp(Vec3::ZERO, Vec3::ONE).map(linear_to_srgb) * 255.0
+        linear.clamp(Vec3::ZERO, Vec3::ONE)
     }
 }
 
@@ -86,9 +93,16 @@ impl ToneMap {
     /// The quantity a display value stands for: the inverse of [`ToneMap::display`] where it
     /// does not clip.
     pub fn linear_of(&self, display: Vec3) -> Vec3 {
-        let c = (display / 255.0)
-            .clamp(Vec3::ZERO, Vec3::ONE)
-            .map(srgb_to_linear);
+        self.untone(
+            (display / 255.0)
+                .clamp(Vec3::ZERO, Vec3::ONE)
+                .map(srgb_to_linear),
+        )
+    }
+
+    /// The inverse of [`ToneMap::tone`] where it does not clip: linear display values in
+    /// [0, 1] to the quantity.
+    pub fn untone(&self, c: Vec3) -> Vec3 {
         match self.operator {
             Operator::Linear => c * self.white,
             Operator::Reinhard => {
