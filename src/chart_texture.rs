@@ -213,7 +213,7 @@ pub fn render_linear(
     let scale = 1.0 / resolution.texel_m;
     for (&t, corners) in chart.triangles.iter().zip(charts::projected(scene, chart)) {
         let p = corners.map(|c| (c - chart.rect.min) * scale);
-        rasterise(&p, w, h, &offsets, |texel, _, b| {
+        rasterise(&p, w, h, &offsets, |texel, b| {
             sum[texel] += quantity(scene, t, b, what);
             count[texel] += 1;
         });
@@ -249,15 +249,15 @@ pub fn render(
     }
 }
 
-/// Calls `hit(texel index, offset index, barycentrics)` for every sample (texel corner +
-/// offset, in texel units) inside the triangle `p`. Samples on an edge count as inside (both neighbours then
+/// Calls `hit(texel index, barycentrics)` for every sample (texel corner + offset, in texel
+/// units) inside the triangle `p`. Samples on an edge count as inside (both neighbours then
 /// average the same continuous value there).
 pub fn rasterise(
     p: &[DVec2; 3],
     w: usize,
     h: usize,
     offsets: &[DVec2],
-    mut hit: impl FnMut(usize, usize, Vec3),
+    mut hit: impl FnMut(usize, Vec3),
 ) {
     let area = (p[1] - p[0]).perp_dot(p[2] - p[0]);
     if area == 0.0 {
@@ -272,13 +272,13 @@ pub fn rasterise(
     let eps = -1e-9 * area.abs();
     for y in y0..y1 {
         for x in x0..x1 {
-            for (k, o) in offsets.iter().enumerate() {
+            for o in offsets {
                 let s = DVec2::new(x as f64 + o.x, y as f64 + o.y);
                 let b0 = (p[1] - s).perp_dot(p[2] - s) / area;
                 let b1 = (p[2] - s).perp_dot(p[0] - s) / area;
                 let b2 = 1.0 - b0 - b1;
                 if b0 * area.abs() >= eps && b1 * area.abs() >= eps && b2 * area.abs() >= eps {
-                    hit(y * w + x, k, Vec3::new(b0 as f32, b1 as f32, b2 as f32));
+                    hit(y * w + x, Vec3::new(b0 as f32, b1 as f32, b2 as f32));
                 }
             }
         }
@@ -430,7 +430,7 @@ mod tests {
         let offsets = sample_offsets(16);
         let mut hits = 0;
         let mut max_b = 0.0f32;
-        rasterise(&p, 4, 4, &offsets, |_, _, b| {
+        rasterise(&p, 4, 4, &offsets, |_, b| {
             hits += 1;
             assert!((b.x + b.y + b.z - 1.0).abs() < 1e-6);
             max_b = max_b.max(b.y);

@@ -4,30 +4,45 @@
 //! within a texel of the chart's border takes up to half its weight from texels the chart covers
 //! only partly or not at all (its gutter). If those texels held the mean of the covered samples
 //! only, or a copy of the border value, the lookup would bend towards them. Here every such
-//! texel holds the chart's function *continued* past its border, so the lookup sees the
-//! continued function and a linear ramp stays linear up to the chart's edge.
+//! texel holds the chart's function *continued* past its border (steps 1–4), and then all of the
+//! chart's texels, gutter included, are fitted by least squares to what the lookup should show
+//! at the samples inside the chart (step 5, [`least_squares`]).
 //!
 //! # Pixel contract
 //! A chart of `width × height` texels of `t` metres, with padding `p`, is fitted on its padded
 //! rectangle of `(width + 2p) × (height + 2p)` texels. Padded texel (i, j), stored at
 //! `j · (width + 2p) + i`, covers the plane square `[(i − p)·t, (i − p + 1)·t) ×
 //! [(j − p)·t, (j − p + 1)·t)` from the chart rectangle's corner, so chart texel (x, y) is padded
-//! texel (x + p, y + p) and its centre is the plane point `((x + 0.5)·t, (y + 0.5)·t)`. Its value
-//! is the linear quantity box-filtered over that square: the mean of `jitter` stratified samples
-//! ([`sample_offsets`]), each a lookup of the base colour prefiltered over the sample's share of
-//! the square ([`Mipmaps`]). A sample inside a chart triangle takes the exact value there; a
-//! sample outside all of them takes the continued function of the chart's boundary triangle
-//! nearest the texel's centre: barycentric extrapolation of the illuminance (clamped to ≥ 0) and
-//! of the base colour UV. A texel gets a value (`filled`) when a sample falls inside the chart
-//! or its centre lies within `p + 1` texels of a chart triangle; the rest is left to dilation.
+//! texel (x + p, y + p) and its centre is the plane point `((x + 0.5)·t, (y + 0.5)·t)`.
+//!
+//! Its box value x₀ is the linear quantity box-filtered over that square: the mean of `jitter`
+//! stratified samples ([`sample_offsets`]), each a lookup of the base colour prefiltered over the
+//! sample's share of the square ([`Mipmaps`]). A sample inside a chart triangle takes the exact
+//! value there; a sample outside all of them takes the continued function of the chart's
+//! boundary triangle nearest the texel's centre: barycentric extrapolation of the illuminance
+//! (clamped to ≥ 0) and of the base colour UV. A texel gets a value (`filled`) when a sample
+//! falls inside the chart or its centre lies within `max(p + 1, 1.5)` texels of a chart
+//! triangle (so every bilinear tap of a point inside the chart has one); the rest is left to
+//! dilation.
+//!
+//! Its written value is the least-squares fit: the filled texels whose bilinear lookup (texel
+//! centres at the square's centres, in the tone map's display values: sRGB-encoded 0–255, as the
+//! 8-bit atlas is interpolated) best matches the exact display value at every sample inside the
+//! chart, pulled slightly towards x₀; converted back to the linear quantity. A linear ramp then
+//! comes out within 0.02 display levels anywhere in its chart, borders included (raster's
+//! tests), where box values repeated into the gutter were off by 2.7.
 
 use glam::{DVec2, Vec3};
 
-use crate::chart_texture::{rasterise, sample_offsets, Resolution};
+use crate::chart_texture::{sample_offsets, Resolution};
 use crate::charts::{self, Chart};
 use crate::mipmap::Mipmaps;
 use crate::scene::Scene;
 use crate::shading::{quantity_with, Quantity};
+use crate::tonemap::ToneMap;
+
+mod least_squares;
+use least_squares::{Display, Grid, Samples};
 
 /// One chart fitted on its padded rectangle (see the module's pixel contract).
 pub struct FittedChart {
@@ -43,7 +58,9 @@ pub struct FittedChart {
     pub filled: Vec<bool>,
 }
 
-/// Fits one chart at a resolution with `padding` gutter texels per side.
+/// Fits one chart at a resolution with `padding` gutter texels per side; `tonemap` gives the
+/// display values the least-squares step fits.
+#[allow(clippy::too_many_arguments)]
 pub fn fit_chart(
     scene: &Scene,
     chart: &Chart,
@@ -52,6 +69,7 @@ pub fn fit_chart(
     jitter: u32,
     what: Quantity,
     mipmaps: &Mipmaps,
+    tonemap: &ToneMap,
 ) -> FittedChart {
     let n = jitter.max(1) as usize;
     let pad = padding as usize;
@@ -81,16 +99,29 @@ pub fn fit_chart(
         })
     };
 
-    // Step 2 - samples inside the chart: exact values (a sample on a shared edge counts once).
+    // Step 2 - samples inside the chart: exact values (a sample on a shared edge counts once),
+    // summed per texel and, in display values, into the least-squares right-hand side Bᵀf.
     let words = n.div_ceil(64);
     let mut sum = vec![Vec3::ZERO; w * h];
     let mut mask = vec![0u64; w * h * words];
+    let grid = Grid { w, h };
+    let taps = least_squares::taps(&offsets);
+    let display = Display::new(tonemap);
+    let mut rhs = vec![Vec3::ZERO; grid.cells()];
     for (i, p) in corners.iter().enumerate() {
-        rasterise(p, w, h, &offsets, |texel, k, b| {
+        inside_samples(p, w, h, &offsets, |x, y, k, b| {
+            let texel = y * w + x;
             let (word, bit) = (texel * words + k / 64, 1u64 << (k % 64));
             if mask[word] & bit == 0 {
                 mask[word] |= bit;
-                sum[texel] += value(i, b);
+                let v = value(i, b);
+                sum[texel] += v;
+                if let Some(first) = grid.first_tap(x, y, &taps[k]) {
+                    let d = display.display(v);
+                    for (step, weight) in grid.tap_steps().into_iter().zip(taps[k].weights) {
+                        rhs[first + step] += weight * d;
+                    }
+                }
             }
         });
     }
@@ -104,7 +135,8 @@ pub fn fit_chart(
     // Step 3 - per texel not fully inside, the nearest boundary triangle within reach. The
     // chart's nearest point to an outside point lies on a boundary edge, so only triangles with
     // one are candidates: the search costs the chart's perimeter, not its area.
-    let reach = padding as f64 + 1.0;
+    // At least √2: every bilinear tap of a point inside the chart gets a value.
+    let reach = (padding as f64 + 1.0).max(1.5);
     let mut nearest = vec![(f64::INFINITY, u32::MAX); w * h];
     for i in boundary_triangles(scene, chart) {
         let p = &corners[i];
@@ -162,7 +194,96 @@ pub fn fit_chart(
             fitted.filled[texel] = true;
         }
     }
+    drop((sum, nearest));
+
+    // Step 5 - least squares under the bilinear lookup, in display values, from the box values.
+    let inside = |texel: usize, k: usize| mask[texel * words + k / 64] & (1u64 << (k % 64)) != 0;
+    let full: Vec<bool> = (0..w * h).map(|t| hits(t) == n).collect();
+    let samples = Samples {
+        taps: &taps,
+        inside: &inside,
+        full: &full,
+    };
+    let mut x = vec![Vec3::ZERO; grid.cells()];
+    for texel in 0..w * h {
+        if fitted.filled[texel] {
+            x[grid.cell(texel % w, texel / w)] = display.display(fitted.values[texel]);
+        }
+    }
+    let x0 = x.clone();
+    least_squares::solve(&grid, &samples, &fitted.filled, &mut x, rhs);
+    for texel in 0..w * h {
+        if fitted.filled[texel] {
+            let c = grid.cell(texel % w, texel / w);
+            let v = &mut fitted.values[texel];
+            *v = least_squares::to_linear(&display, *v, x0[c], x[c]);
+        }
+    }
     fitted
+}
+
+/// Calls `hit(column, row, offset index, barycentrics)` for every sample (texel corner + offset,
+/// in texel units) inside the triangle `p` over a `w × h` texture: the samples
+/// [`rasterise`] finds (edges inclusive), but row by row over each offset's span with the edge
+/// functions stepped, without a division per sample.
+fn inside_samples(
+    p: &[DVec2; 3],
+    w: usize,
+    h: usize,
+    offsets: &[DVec2],
+    mut hit: impl FnMut(usize, usize, usize, Vec3),
+) {
+    let area = (p[1] - p[0]).perp_dot(p[2] - p[0]);
+    if area == 0.0 {
+        return;
+    }
+    // Edge functions relative to p₀ (small numbers): e(s) = c + g · (s − p₀), e₀ and e₁ the
+    // barycentric weights of vertices 0 and 1 times the area.
+    let q = [DVec2::ZERO, p[1] - p[0], p[2] - p[0]];
+    let edge = |a: DVec2, b: DVec2| (a.perp_dot(b), DVec2::new(a.y - b.y, b.x - a.x));
+    let edges = [edge(q[1], q[2]), edge(q[2], q[0]), edge(q[0], q[1])];
+    let (sign, inverse) = (area.signum(), 1.0 / area);
+    let eps = -1e-9 * area.abs();
+    let lo = p[0].min(p[1]).min(p[2]);
+    let hi = p[0].max(p[1]).max(p[2]);
+    let (x0, y0) = (
+        lo.x.floor().max(0.0) as usize,
+        lo.y.floor().max(0.0) as usize,
+    );
+    let (x1, y1) = ((hi.x.ceil() as usize).min(w), (hi.y.ceil() as usize).min(h));
+    for y in y0..y1 {
+        for (k, o) in offsets.iter().enumerate() {
+            let sy = y as f64 + o.y - p[0].y;
+            // The span of sample columns every edge admits, widened by a texel against rounding.
+            let (mut from, mut to) = (x0 as f64, x1 as f64 - 1.0);
+            for (c, g) in &edges {
+                let (slope, rest) = (sign * g.x, sign * (c + g.y * sy));
+                if slope > 0.0 {
+                    from = from.max(((eps - rest) / slope + p[0].x - o.x).floor() - 1.0);
+                } else if slope < 0.0 {
+                    to = to.min(((eps - rest) / slope + p[0].x - o.x).ceil() + 1.0);
+                } else if rest < eps {
+                    to = -1.0;
+                }
+            }
+            if to < from {
+                continue;
+            }
+            for x in from.max(x0 as f64) as usize..=(to.min(x1 as f64 - 1.0) as usize) {
+                let sx = x as f64 + o.x - p[0].x;
+                let e = edges.map(|(c, g)| c + g.x * sx + g.y * sy);
+                if e.iter().all(|e| sign * e >= eps) {
+                    let (b0, b1) = (e[0] * inverse, e[1] * inverse);
+                    hit(
+                        x,
+                        y,
+                        k,
+                        Vec3::new(b0 as f32, b1 as f32, (1.0 - b0 - b1) as f32),
+                    );
+                }
+            }
+        }
+    }
 }
 
 /// Level of detail of a triangle's base colour footprint per sample, for an untextured material
@@ -306,6 +427,12 @@ mod tests {
                 4,
                 Quantity::Luminance,
                 mipmaps,
+                &ToneMap {
+                    operator: crate::tonemap::Operator::Linear,
+                    quantity: Quantity::Luminance,
+                    white: 300.0,
+                    log_average: None,
+                },
             );
             fit.values
                 .iter()
@@ -316,6 +443,57 @@ mod tests {
         // 0.4, 0.45, … along x, up to 20 % off the mean; prefiltered: none.
         assert!(worst(&Mipmaps::none()) > 0.19);
         assert!(worst(&Mipmaps::new(&scene)) < 1e-5);
+    }
+
+    #[test]
+    fn inside_samples_are_rasterises_samples() {
+        // Triangles of all orientations and sizes, some reaching past the texture: the same
+        // samples as chart_texture::rasterise (told apart by texel and by the position their
+        // barycentrics give), with the same barycentrics.
+        let offsets = sample_offsets(4);
+        let mut seed = 7u64;
+        let mut unit = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut total = 0;
+        for case in 0..200 {
+            let scale = [0.3, 3.0, 40.0][case % 3];
+            let mut point = || DVec2::new(unit() * 30.0 - 5.0, unit() * 30.0 - 5.0);
+            let a = point();
+            let p = [
+                a,
+                a + (point() - a) * scale / 30.0,
+                a + (point() - a) * scale / 30.0,
+            ];
+            // (texel, position in 1/1000 texel, barycentrics)
+            let key = |texel: usize, b: Vec3| {
+                let s = p[0] * b.x as f64 + p[1] * b.y as f64 + p[2] * b.z as f64;
+                (
+                    texel,
+                    (s.x * 1000.0).round() as i64,
+                    (s.y * 1000.0).round() as i64,
+                )
+            };
+            let (mut want, mut got) = (Vec::new(), Vec::new());
+            crate::chart_texture::rasterise(&p, 20, 20, &offsets, |texel, b| {
+                want.push((key(texel, b), b))
+            });
+            inside_samples(&p, 20, 20, &offsets, |x, y, _, b| {
+                got.push((key(y * 20 + x, b), b))
+            });
+            want.sort_by_key(|s| s.0);
+            got.sort_by_key(|s| s.0);
+            assert_eq!(want.len(), got.len(), "case {case}: {p:?}");
+            total += want.len();
+            for (a, b) in want.iter().zip(&got) {
+                assert_eq!(a.0, b.0);
+                assert!((a.1 - b.1).abs().max_element() < 1e-5, "{a:?} {b:?}");
+            }
+        }
+        assert!(total > 10_000, "{total}");
     }
 
     #[test]

@@ -190,6 +190,7 @@ pub fn bake(
             settings.texture.jitter,
             settings.texture.quantity,
             &mipmaps,
+            &tonemap,
             &|| observer.baked_one(),
         );
         useful.push(image.useful());
@@ -448,9 +449,13 @@ mod tests {
 
     #[test]
     fn a_linear_ramp_is_reproduced_within_half_a_level_at_texel_centres() {
+        // From 100 lux: the texels are fitted for the bilinear lookup in display values, so at
+        // sRGB's steep, curved start (0 to 25 levels across the first texel of a ramp from 0)
+        // a texel's value is not its centre's; from 100 lux the curve is straight to 0.03 level
+        // over a texel. (raster's tests check lookups anywhere in a chart.)
         let mut s = settings();
         s.compress.threshold = 0.01; // keep the full resolution
-        let scene = quad(|x| (1000.0 * x) as f32);
+        let scene = quad(|x| (100.0 + 900.0 * x) as f32);
         let (baked, images) = bake_images(&scene, &s);
         let (atlas, image) = (&baked.layout.atlases[0], &images[0]);
         let placed = &atlas.charts[0];
@@ -465,9 +470,9 @@ mod tests {
                 let world = chart.projection.origin
                     + chart.projection.u * plane.x
                     + chart.projection.v * plane.y;
-                let exact = baked
-                    .tonemap
-                    .display(Vec3::splat((1000.0 * (world.x + scene.origin.x)) as f32));
+                let exact = baked.tonemap.display(Vec3::splat(
+                    (100.0 + 900.0 * (world.x + scene.origin.x)) as f32,
+                ));
                 let (col, row) = if placed.placement.rotated {
                     (placed.placement.x + pad + y, placed.placement.y + pad + x)
                 } else {

@@ -2,10 +2,11 @@
 //! stage-2 textures), its charts fitted to what a viewer's bilinear lookup shows, then the rest
 //! filled by dilation, then written.
 //!
-//! Each chart is fitted on its whole padded rectangle by [`crate::fit::fit_chart`]: a texel holds
-//! the quantity box-filtered over its footprint, and where the footprint leaves the chart (partly
-//! covered texels and the gutter ring) the chart's function continued past its border, so a
-//! lookup near the border sees the continued function rather than a repeated border value.
+//! Each chart is fitted on its whole padded rectangle by [`crate::fit::fit_chart`]: texels start
+//! from the quantity box-filtered over their footprint, continued past the chart's border where
+//! the footprint leaves it (partly covered texels and the gutter ring), and are then fitted by
+//! least squares to what a bilinear lookup should show inside the chart, so a lookup near the
+//! border sees the continued function rather than a repeated border value.
 //!
 //! # Pixel contract
 //! Atlas texel (column, row), stored at `row · width + column`, row 0 at the top of the image,
@@ -85,6 +86,7 @@ pub fn bake_atlas(
     jitter: u32,
     what: Quantity,
     mipmaps: &Mipmaps,
+    tonemap: &ToneMap,
     done: &(dyn Fn() + Sync),
 ) -> AtlasImage {
     let (w, h) = (layout.width as usize, layout.height as usize);
@@ -105,7 +107,16 @@ pub fn bake_atlas(
                 width: placed.width,
                 height: placed.height,
             };
-            let out = fit_chart(scene, chart, &resolution, padding, jitter, what, mipmaps);
+            let out = fit_chart(
+                scene,
+                chart,
+                &resolution,
+                padding,
+                jitter,
+                what,
+                mipmaps,
+                tonemap,
+            );
             done();
             out
         })
@@ -274,7 +285,18 @@ mod tests {
         }
     }
 
-    /// Bilinear, clamp-to-edge lookup of the linear atlas (a viewer's sampler).
+    /// Linear tone map of illuminance, white 2000 lux.
+    fn tonemap() -> ToneMap {
+        ToneMap {
+            operator: crate::tonemap::Operator::Linear,
+            quantity: Quantity::Illuminance,
+            white: 2000.0,
+            log_average: None,
+        }
+    }
+
+    /// A viewer's bilinear, clamp-to-edge lookup of the atlas's display values (as the error
+    /// measurement does, before the 8-bit rounding).
     fn lookup(image: &AtlasImage, uv: Vec2) -> Vec3 {
         let (w, h) = (image.width as i64, image.height as i64);
         let (x, y) = (uv.x * w as f32 - 0.5, uv.y * h as f32 - 0.5);
@@ -282,7 +304,7 @@ mod tests {
         let texel = |dx: i64, dy: i64| {
             let cx = (x.floor() as i64 + dx).clamp(0, w - 1);
             let cy = (y.floor() as i64 + dy).clamp(0, h - 1);
-            image.linear[(cy * w + cx) as usize]
+            tonemap().display(image.linear[(cy * w + cx) as usize])
         };
         let top = texel(0, 0).lerp(texel(1, 0), fx);
         let bottom = texel(0, 1).lerp(texel(1, 1), fx);
@@ -290,7 +312,7 @@ mod tests {
     }
 
     /// The largest |lookup − exact| over a 201 × 201 grid of plane points spanning the whole
-    /// chart rectangle, its borders included, in levels of white / 255 (white 1000 lux).
+    /// chart rectangle, its borders included, in display levels.
     fn worst_lookup(
         image: &AtlasImage,
         scene: &Scene,
@@ -308,8 +330,8 @@ mod tests {
                     + chart.projection.v * plane.y
                     + scene.origin;
                 let uv = atlas_uv(&layout.charts[0], chart, 2, (128, 128), plane);
-                let error = (lookup(image, uv).x - light(world.x, world.z)).abs();
-                worst = worst.max(error * 255.0 / 1000.0);
+                let exact = tonemap().display(Vec3::splat(light(world.x, world.z)));
+                worst = worst.max((lookup(image, uv).x - exact.x).abs());
             }
         }
         worst
@@ -343,9 +365,24 @@ mod tests {
         image
     }
 
+    fn bake(scene: &Scene, chart: &Chart, layout: &AtlasLayout) -> AtlasImage {
+        bake_atlas(
+            scene,
+            std::slice::from_ref(chart),
+            layout,
+            2,
+            4,
+            Quantity::Illuminance,
+            &Mipmaps::none(),
+            &tonemap(),
+            &|| {},
+        )
+    }
+
     #[test]
     fn a_linear_ramp_is_reproduced_by_a_bilinear_lookup_up_to_the_charts_borders() {
-        // E = 100 + 1000 x − 400 z lux: 10 lux per texel along x, 4 along z.
+        // E = 100 + 1000 x − 400 z lux: 10 lux per texel along x, 4 along z; the chart's plane
+        // axes are u = z + 0.5, v = x.
         let light = |x: f64, z: f64| (100.0 + 1000.0 * x - 400.0 * z) as f32;
         let (scene, chart) = quad(light);
         for rotated in [false, true] {
@@ -358,25 +395,18 @@ mod tests {
                 ),
                 (101, 50)
             );
-            // Before: a lookup on the border x = 0 takes half its weight from the gutter, which
-            // repeats the first column's 5 lux higher value (and 2 lux along z): up to 7 lux off,
-            // 1.8 levels.
+            // Before: at the corner x = 0, z = 0 (100 lux) a lookup takes 3/4 of its weight from
+            // the gutter, which repeats the first texels (107 lux at the corner texel's centre,
+            // 112 and 109 beside it by dilation): 108.75 lux, 2.74 levels above the exact
+            // 63.19 (sRGB of 100/2000).
             let before = bake_by_covered_means(&scene, &chart, &layout);
             let worst = worst_lookup(&before, &scene, &chart, &layout, light);
-            assert!((worst - 8.75 * 0.255).abs() < 0.01, "before: {worst}");
-            // After: the gutter continues the ramp, so the lookup follows it everywhere.
-            let image = bake_atlas(
-                &scene,
-                std::slice::from_ref(&chart),
-                &layout,
-                2,
-                4,
-                Quantity::Illuminance,
-                &Mipmaps::none(),
-                &|| {},
-            );
+            assert!((worst - 2.74).abs() < 0.02, "before: {worst}");
+            // After: the gutter continues the ramp and the least-squares step fits the sRGB
+            // curve between texel centres, so the lookup follows the ramp everywhere.
+            let image = bake(&scene, &chart, &layout);
             let worst = worst_lookup(&image, &scene, &chart, &layout, light);
-            assert!(worst < 0.01, "after: {worst} levels");
+            assert!(worst < 0.05, "after: {worst} levels");
         }
     }
 
@@ -385,33 +415,17 @@ mod tests {
         let (scene, chart) = quad(|_, _| 400.0);
         for rotated in [false, true] {
             let layout = layout_of(&chart, rotated);
-            let image = bake_atlas(
-                &scene,
-                std::slice::from_ref(&chart),
-                &layout,
-                2,
-                4,
-                Quantity::Illuminance,
-                &Mipmaps::none(),
-                &|| {},
-            );
+            let image = bake(&scene, &chart, &layout);
             // 400 up to the f32 rounding of extrapolated barycentrics (400.00003 in the gutter and
             // the half-covered row), which the 8-bit image never sees: its bytes are all equal.
             assert!(image
                 .linear
                 .iter()
                 .all(|v| (*v - Vec3::splat(400.0)).abs().max_element() <= 1e-4));
-            let tonemap = ToneMap {
-                operator: crate::tonemap::Operator::Linear,
-                quantity: Quantity::Illuminance,
-                white: 1000.0,
-                log_average: None,
-            };
-            let byte = (crate::shading::linear_to_srgb(0.4) * 255.0).round() as u8;
-            assert!(display_rgb8(&image, &tonemap)
+            let byte = (crate::shading::linear_to_srgb(0.2) * 255.0).round() as u8;
+            assert!(display_rgb8(&image, &tonemap())
                 .pixels()
                 .all(|p| p.0 == [byte; 3]));
-
             // Covered: the 101 × 50 chart texels, nothing of the gutter.
             assert_eq!(image.covered.iter().filter(|&&c| c).count(), 101 * 50);
         }
