@@ -101,9 +101,9 @@ pub fn fit_chart(
 
     // Step 2 - samples inside the chart: exact values (a sample on a shared edge counts once),
     // summed per texel and, in display values, into the least-squares right-hand side Bᵀf.
-    let words = n.div_ceil(64);
+    let words = n.div_ceil(8);
     let mut sum = vec![Vec3::ZERO; w * h];
-    let mut mask = vec![0u64; w * h * words];
+    let mut mask = vec![0u8; w * h * words];
     let grid = Grid { w, h };
     let taps = least_squares::taps(&offsets);
     let display = Display::new(tonemap);
@@ -111,7 +111,7 @@ pub fn fit_chart(
     for (i, p) in corners.iter().enumerate() {
         inside_samples(p, w, h, &offsets, |x, y, k, b| {
             let texel = y * w + x;
-            let (word, bit) = (texel * words + k / 64, 1u64 << (k % 64));
+            let (word, bit) = (texel * words + k / 8, 1u8 << (k % 8));
             if mask[word] & bit == 0 {
                 mask[word] |= bit;
                 let v = value(i, b);
@@ -137,7 +137,7 @@ pub fn fit_chart(
     // one are candidates: the search costs the chart's perimeter, not its area.
     // At least √2: every bilinear tap of a point inside the chart gets a value.
     let reach = (padding as f64 + 1.0).max(1.5);
-    let mut nearest = vec![(f64::INFINITY, u32::MAX); w * h];
+    let mut nearest = vec![(f32::INFINITY, u32::MAX); w * h];
     for i in boundary_triangles(scene, chart) {
         let p = &corners[i];
         let lo = p[0].min(p[1]).min(p[2]) - DVec2::splat(reach);
@@ -154,8 +154,8 @@ pub fn fit_chart(
                     continue;
                 }
                 let d = distance(DVec2::new(x as f64 + 0.5, y as f64 + 0.5), p);
-                if d <= reach && d < nearest[texel].0 {
-                    nearest[texel] = (d, i as u32);
+                if d <= reach && (d as f32) < nearest[texel].0 {
+                    nearest[texel] = (d as f32, i as u32);
                 }
             }
         }
@@ -184,7 +184,7 @@ pub fn fit_chart(
             let i = near as usize;
             let mut total = sum[texel];
             for (k, o) in offsets.iter().enumerate() {
-                if mask[texel * words + k / 64] & (1u64 << (k % 64)) == 0 {
+                if mask[texel * words + k / 8] & (1u8 << (k % 8)) == 0 {
                     let s = DVec2::new(x as f64 + o.x, y as f64 + o.y);
                     // ρ ≥ 0, so clamping the quantity clamps the illuminance.
                     total += value(i, barycentric(&corners[i], s)).max(Vec3::ZERO);
@@ -197,7 +197,7 @@ pub fn fit_chart(
     drop((sum, nearest));
 
     // Step 5 - least squares under the bilinear lookup, in display values, from the box values.
-    let inside = |texel: usize, k: usize| mask[texel * words + k / 64] & (1u64 << (k % 64)) != 0;
+    let inside = |texel: usize, k: usize| mask[texel * words + k / 8] & (1u8 << (k % 8)) != 0;
     let full: Vec<bool> = (0..w * h).map(|t| hits(t) == n).collect();
     let samples = Samples {
         taps: &taps,
@@ -210,13 +210,12 @@ pub fn fit_chart(
             x[grid.cell(texel % w, texel / w)] = display.display(fitted.values[texel]);
         }
     }
-    let x0 = x.clone();
     least_squares::solve(&grid, &samples, &fitted.filled, &mut x, rhs);
     for texel in 0..w * h {
         if fitted.filled[texel] {
-            let c = grid.cell(texel % w, texel / w);
             let v = &mut fitted.values[texel];
-            *v = least_squares::to_linear(&display, *v, x0[c], x[c]);
+            let x0 = display.display(*v);
+            *v = least_squares::to_linear(&display, *v, x0, x[grid.cell(texel % w, texel / w)]);
         }
     }
     fitted

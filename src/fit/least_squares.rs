@@ -22,7 +22,7 @@
 
 use std::sync::OnceLock;
 
-use glam::{DVec2, DVec3, Vec3};
+use glam::{DVec2, Vec3};
 
 use crate::shading::{linear_to_srgb, srgb_to_linear};
 use crate::tonemap::{Operator, ToneMap};
@@ -267,7 +267,8 @@ fn add_row(row: &mut [f32; 9], taps: &Taps, ux: i64, uy: i64) {
 }
 
 /// Solves for the display values of the filled texels. `x` holds x₀ (display values, grid
-/// layout) and receives the solution; `rhs` holds Bᵀf (grid layout) and is used up.
+/// layout) and receives the solution; `rhs` holds Bᵀf (grid layout). The channels share the
+/// matrix and are solved one after the other (a third of the memory of solving them at once).
 pub fn solve(grid: &Grid, samples: &Samples, filled: &[bool], x: &mut [Vec3], rhs: Vec<Vec3>) {
     let stencils = Stencils::new(grid, samples, filled);
     let s = grid.stride() as isize;
@@ -279,69 +280,71 @@ pub fn solve(grid: &Grid, samples: &Samples, filled: &[bool], x: &mut [Vec3], rh
             _ => 1.0 / stencils.row(c)[4],
         })
         .collect();
-    // out = A v, and Σ v·out, over the unknowns (rows 1..=h, columns 1..=w of the grid).
-    let apply = |v: &[Vec3], out: &mut [Vec3]| -> DVec3 {
-        let mut total = DVec3::ZERO;
+    // out = A v and returns Σ v·out, over the unknowns (rows 1..=h, columns 1..=w of the grid).
+    let apply = |v: &[f32], out: &mut [f32]| -> f64 {
+        let mut total = 0.0f64;
         for y in 1..=grid.h {
-            let mut row_total = Vec3::ZERO;
+            let mut row_total = 0.0f32;
             for c in y * s as usize + 1..=y * s as usize + grid.w {
                 if stencils.index[c] == EMPTY {
                     continue;
                 }
                 let a = stencils.row(c);
-                let mut sum = Vec3::ZERO;
+                let mut sum = 0.0f32;
                 for (coefficient, step) in a.iter().zip(steps) {
-                    sum += *coefficient * v[(c as isize + step) as usize];
+                    sum += coefficient * v[(c as isize + step) as usize];
                 }
                 out[c] = sum;
                 row_total += v[c] * sum;
             }
-            total += row_total.as_dvec3();
+            total += row_total as f64;
         }
         total
     };
-    // r = b − A x₀ with b = Bᵀf + λx₀; z = D⁻¹r; p = z.
-    let mut r = rhs;
-    let mut q = vec![Vec3::ZERO; cells];
-    apply(x, &mut q);
-    let mut rz = DVec3::ZERO;
-    for c in 0..cells {
-        if stencils.index[c] != EMPTY {
-            r[c] += LAMBDA * x[c] - q[c];
-            rz += (r[c] * r[c] * inverse_diagonal[c]).as_dvec3();
-        } else {
-            r[c] = Vec3::ZERO;
+    let (mut r, mut p, mut q) = (
+        vec![0.0f32; cells],
+        vec![0.0f32; cells],
+        vec![0.0f32; cells],
+    );
+    let mut xs = vec![0.0f32; cells];
+    for channel in 0..3 {
+        // r = b − A x₀ with b = Bᵀf + λx₀; p = z = D⁻¹r.
+        for c in 0..cells {
+            xs[c] = x[c][channel];
+        }
+        apply(&xs, &mut q);
+        let mut rz = 0.0f64;
+        for c in 0..cells {
+            r[c] = if stencils.index[c] == EMPTY {
+                0.0
+            } else {
+                rhs[c][channel] + LAMBDA * xs[c] - q[c]
+            };
+            p[c] = r[c] * inverse_diagonal[c];
+            rz += (r[c] * p[c]) as f64;
+        }
+        for _ in 0..ITERATIONS {
+            let pq = apply(&p, &mut q);
+            if pq <= 0.0 || rz <= 0.0 {
+                break;
+            }
+            let alpha = (rz / pq) as f32;
+            let mut rz_next = 0.0f64;
+            for c in 0..cells {
+                xs[c] += alpha * p[c];
+                r[c] -= alpha * q[c];
+                rz_next += (r[c] * r[c] * inverse_diagonal[c]) as f64;
+            }
+            let beta = (rz_next / rz) as f32;
+            for c in 0..cells {
+                p[c] = r[c] * inverse_diagonal[c] + beta * p[c];
+            }
+            rz = rz_next;
+        }
+        for c in 0..cells {
+            x[c][channel] = xs[c];
         }
     }
-    let mut p: Vec<Vec3> = r
-        .iter()
-        .zip(&inverse_diagonal)
-        .map(|(r, d)| *r * *d)
-        .collect();
-    for _ in 0..ITERATIONS {
-        let pq = apply(&p, &mut q);
-        let alpha = ratio(rz, pq);
-        let mut rz_next = DVec3::ZERO;
-        for c in 0..cells {
-            x[c] += alpha * p[c];
-            r[c] -= alpha * q[c];
-            rz_next += (r[c] * r[c] * inverse_diagonal[c]).as_dvec3();
-        }
-        let beta = ratio(rz_next, rz);
-        for c in 0..cells {
-            p[c] = r[c] * inverse_diagonal[c] + beta * p[c];
-        }
-        rz = rz_next;
-    }
-}
-
-/// a / b per channel, 0 where b is 0 (a channel already solved).
-fn ratio(a: DVec3, b: DVec3) -> Vec3 {
-    Vec3::new(
-        if b.x > 0.0 { (a.x / b.x) as f32 } else { 0.0 },
-        if b.y > 0.0 { (a.y / b.y) as f32 } else { 0.0 },
-        if b.z > 0.0 { (a.z / b.z) as f32 } else { 0.0 },
-    )
 }
 
 /// The solved display value back to the quantity: the box value where the solver did not move
