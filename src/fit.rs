@@ -6,7 +6,7 @@
 //! only, or a copy of the border value, the lookup would bend towards them. Here every such
 //! texel holds the chart's function *continued* past its border (steps 1–4), and then all of the
 //! chart's texels, gutter included, are fitted by least squares to what the lookup should show
-//! at the samples inside the chart (step 5, [`least_squares`]).
+//! at the samples inside the chart (step 5, `fit/least_squares.rs`).
 //!
 //! # Pixel contract
 //! A chart of `width × height` texels of `t` metres, with padding `p`, is fitted on its padded
@@ -38,7 +38,7 @@ use crate::chart_texture::{sample_offsets, Resolution};
 use crate::charts::{self, Chart};
 use crate::mipmap::Mipmaps;
 use crate::scene::Scene;
-use crate::shading::{quantity_with, Quantity};
+use crate::shading::{Quantity, Surface};
 use crate::tonemap::ToneMap;
 
 mod least_squares;
@@ -92,11 +92,14 @@ pub fn fit_chart(
         .zip(&corners)
         .map(|(&t, p)| footprint_lod(scene, t, p, n))
         .collect();
+    let surfaces: Vec<Surface> = chart
+        .triangles
+        .iter()
+        .map(|&t| Surface::of(scene, t))
+        .collect();
     let value = |i: usize, b: Vec3| {
         let lod = lods[i];
-        quantity_with(scene, chart.triangles[i], b, what, |id, uv| {
-            mipmaps.lookup(scene, id, uv, lod)
-        })
+        surfaces[i].quantity_with(b, what, |id, uv| mipmaps.lookup(scene, id, uv, lod))
     };
 
     // Step 2 - samples inside the chart: exact values (a sample on a shared edge counts once),

@@ -150,21 +150,52 @@ pub fn quantity_with(
     quantity: Quantity,
     lookup: impl Fn(TextureId, Vec2) -> Vec3,
 ) -> Vec3 {
-    let triangle = &scene.triangles[t as usize];
-    let [i, j, k] = triangle.vertices.map(|v| v as usize);
-    let e = &scene.vertices.illuminance;
-    let illuminance = e[i] * b.x + e[j] * b.y + e[k] * b.z;
-    match quantity {
-        Quantity::Illuminance => illuminance,
-        Quantity::Luminance => {
-            let material = &scene.materials[triangle.material.0 as usize];
-            let mut rho = material.base_color_factor.truncate();
-            if let Some(texture) = material.base_color_texture {
-                let uv = &scene.vertices.uv;
-                let at = uv[i] * b.x + uv[j] * b.y + uv[k] * b.z;
-                rho *= lookup(texture.texture, at);
+    Surface::of(scene, t).quantity_with(b, quantity, lookup)
+}
+
+/// What the quantity needs of one triangle, gathered once for the many points a raster asks
+/// about.
+#[derive(Clone, Copy, Debug)]
+pub struct Surface {
+    illuminance: [Vec3; 3],
+    uv: [Vec2; 3],
+    base_color_factor: Vec3,
+    texture: Option<TextureId>,
+}
+
+impl Surface {
+    pub fn of(scene: &Scene, t: u32) -> Surface {
+        let triangle = &scene.triangles[t as usize];
+        let vertices = triangle.vertices.map(|v| v as usize);
+        let material = &scene.materials[triangle.material.0 as usize];
+        Surface {
+            illuminance: vertices.map(|v| scene.vertices.illuminance[v]),
+            uv: vertices.map(|v| scene.vertices.uv[v]),
+            base_color_factor: material.base_color_factor.truncate(),
+            texture: material.base_color_texture.map(|t| t.texture),
+        }
+    }
+
+    /// [`quantity_with`] on this triangle.
+    #[inline]
+    pub fn quantity_with(
+        &self,
+        b: Vec3,
+        quantity: Quantity,
+        lookup: impl Fn(TextureId, Vec2) -> Vec3,
+    ) -> Vec3 {
+        let [e0, e1, e2] = self.illuminance;
+        let illuminance = e0 * b.x + e1 * b.y + e2 * b.z;
+        match quantity {
+            Quantity::Illuminance => illuminance,
+            Quantity::Luminance => {
+                let mut rho = self.base_color_factor;
+                if let Some(texture) = self.texture {
+                    let [uv0, uv1, uv2] = self.uv;
+                    rho *= lookup(texture, uv0 * b.x + uv1 * b.y + uv2 * b.z);
+                }
+                illuminance * rho / std::f32::consts::PI
             }
-            illuminance * rho / std::f32::consts::PI
         }
     }
 }
