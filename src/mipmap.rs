@@ -15,7 +15,7 @@ use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 
 use crate::scene::{Scene, Texture, TextureId};
-use crate::shading::{srgb8_to_linear, texture_lookup, wrap};
+use crate::shading::{bilinear_axis, srgb8_to_linear, texture_lookup};
 
 struct Level {
     width: u32,
@@ -117,16 +117,11 @@ fn halve(level: &Level) -> Level {
 
 fn bilinear(level: &Level, texture: &Texture, uv: Vec2) -> Vec3 {
     let (w, h) = (level.width, level.height);
-    let x = uv.x * w as f32 - 0.5;
-    let y = uv.y * h as f32 - 0.5;
-    let (fx, fy) = (x - x.floor(), y - y.floor());
-    let texel = |dx: f32, dy: f32| {
-        let column = wrap(x + dx, w, texture.wrap_s);
-        let row = wrap(y + dy, h, texture.wrap_t);
-        level.texels[(row * w + column) as usize]
-    };
-    let top = texel(0.0, 0.0).lerp(texel(1.0, 0.0), fx);
-    let bottom = texel(0.0, 1.0).lerp(texel(1.0, 1.0), fx);
+    let (columns, fx) = bilinear_axis(uv.x * w as f32 - 0.5, w, texture.wrap_s);
+    let (rows, fy) = bilinear_axis(uv.y * h as f32 - 0.5, h, texture.wrap_t);
+    let texel = |column: u32, row: u32| level.texels[(row * w + column) as usize];
+    let top = texel(columns[0], rows[0]).lerp(texel(columns[1], rows[0]), fx);
+    let bottom = texel(columns[0], rows[1]).lerp(texel(columns[1], rows[1]), fx);
     top.lerp(bottom, fy)
 }
 

@@ -102,23 +102,24 @@ fn wrap_index(i: i64, size: u32, mode: Wrap) -> u32 {
     wrapped as u32
 }
 
+/// One axis of a bilinear lookup at texel coordinate `c` (texel centres at whole numbers, i.e.
+/// `uv · size − 0.5`): the two texels it reads and the weight of the second.
+#[inline]
+pub fn bilinear_axis(c: f32, size: u32, mode: Wrap) -> ([u32; 2], f32) {
+    let c0 = floor(c);
+    // wrap(c) is wrap_index(floor(c)); c + 1 is floored on its own, as f32 rounding has it.
+    (
+        [wrap_index(c0 as i64, size, mode), wrap(c + 1.0, size, mode)],
+        c - c0,
+    )
+}
+
 /// Bilinear lookup, linear RGB. `uv` in glTF convention (origin top-left, texel centres at
 /// (i + 0.5) / size).
 pub fn texture_lookup(texture: &Texture, uv: Vec2) -> Vec3 {
     let (w, h) = texture.image.dimensions();
-    let x = uv.x * w as f32 - 0.5;
-    let y = uv.y * h as f32 - 0.5;
-    let (x0, y0) = (floor(x), floor(y));
-    let (fx, fy) = (x - x0, y - y0);
-    // wrap(x) is wrap_index(floor(x)); x + 1 is floored on its own, as f32 rounding has it.
-    let columns = [
-        wrap_index(x0 as i64, w, texture.wrap_s),
-        wrap(x + 1.0, w, texture.wrap_s),
-    ];
-    let rows = [
-        wrap_index(y0 as i64, h, texture.wrap_t),
-        wrap(y + 1.0, h, texture.wrap_t),
-    ];
+    let (columns, fx) = bilinear_axis(uv.x * w as f32 - 0.5, w, texture.wrap_s);
+    let (rows, fy) = bilinear_axis(uv.y * h as f32 - 0.5, h, texture.wrap_t);
     let (decode, rgba) = (srgb8_table(), texture.image.as_raw());
     let texel = |column: u32, row: u32| {
         let i = 4 * (row as usize * w as usize + column as usize);
