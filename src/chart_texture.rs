@@ -23,6 +23,7 @@ use glam::{DVec2, Vec3};
 use crate::charts::{self, Chart};
 use crate::frame::TexelFrame;
 use crate::scene::Scene;
+use crate::search;
 use crate::shading::{quantity, Quantity};
 use crate::tonemap::ToneMap;
 
@@ -96,20 +97,21 @@ pub fn resolutions(
     };
     let mut floor = None;
     if total(0.0) > limit {
-        let mut lo = wanted.iter().copied().fold(f64::INFINITY, f64::min);
+        let lo = wanted.iter().copied().fold(f64::INFINITY, f64::min);
         let mut hi = lo;
         while total(hi) > limit {
             hi *= 2.0;
         }
-        for _ in 0..60 {
-            let mid = 0.5 * (lo + hi);
-            if total(mid) > limit {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        floor = Some(hi);
+        // `lo` fails: a floor under every chart's texel changes nothing.
+        let found = search::bisect(
+            lo,
+            (hi, ()),
+            search::Split::Linear,
+            60,
+            |_, _| false,
+            |f| (total(f) <= limit).then_some(()),
+        );
+        floor = Some(found.at);
     }
     let f = floor.unwrap_or(0.0);
     let resolutions = charts

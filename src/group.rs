@@ -9,7 +9,9 @@
 //! groups: see the test `a_bin_packing_anomaly_is_handled`). The bisection therefore keeps as its
 //! upper end only budgets it has evaluated with F(A) ≤ N, so the budget it returns is verified; it
 //! is the smallest such budget it evaluated, and it stops once the bracket is narrower than
-//! [`BISECTION_TOLERANCE`] of it (at most [`MAX_BISECTION_STEPS`] steps).
+//! [`BISECTION_TOLERANCE`] of it (at most [`MAX_BISECTION_STEPS`] steps); [`crate::search`] does it.
+
+use crate::search;
 
 /// Relative width of the final bisection bracket.
 pub const BISECTION_TOLERANCE: f64 = 1e-3;
@@ -69,29 +71,24 @@ pub fn solve(sorted_sizes: &[u64], n: usize, start: u64) -> Solution {
             steps: 0,
         };
     }
-    // F(total) = 1 ≤ N, so `hi` starts verified; `lo` fails (F(start) > N).
+    // F(total) = 1 ≤ N, so the upper end starts verified; the start fails (F(start) > N).
     let total: u64 = sorted_sizes.iter().sum();
-    let (mut lo, mut hi) = (start, total.max(start + 1));
-    let mut best = groups(sorted_sizes, hi);
-    let mut steps = 0;
-    while steps < MAX_BISECTION_STEPS
-        && (hi - lo) as f64 > BISECTION_TOLERANCE * hi as f64
-        && hi - lo > 1
-    {
-        let mid = lo + (hi - lo) / 2;
-        let g = groups(sorted_sizes, mid);
-        if g.len() <= n {
-            hi = mid;
-            best = g;
-        } else {
-            lo = mid;
-        }
-        steps += 1;
-    }
+    let hi = total.max(start + 1);
+    let found = search::bisect(
+        start as f64,
+        (hi as f64, groups(sorted_sizes, hi)),
+        search::Split::Integer,
+        MAX_BISECTION_STEPS,
+        |a, b| search::relative(BISECTION_TOLERANCE)(a, b) || (a - b).abs() <= 1.0,
+        |a| {
+            let g = groups(sorted_sizes, a as u64);
+            (g.len() <= n).then_some(g)
+        },
+    );
     Solution {
-        budget: hi,
-        groups: best,
-        steps,
+        budget: found.at as u64,
+        groups: found.value,
+        steps: found.steps,
     }
 }
 

@@ -223,7 +223,7 @@ pub fn layout(
         };
         let mut lo = (group_limit as f64 / solution.budget as f64).sqrt();
         // Shrink until feasible (the minimum is feasible: checked above against the budget).
-        let mut best = loop {
+        let best = loop {
             if let Some(g) = feasible(lo) {
                 break g;
             }
@@ -232,22 +232,17 @@ pub fn layout(
             }
             lo *= 0.9;
         };
-        let mut hi = 1.0;
-        for _ in 0..40 {
-            if hi - lo < 1e-4 * hi {
-                break;
-            }
-            let mid = 0.5 * (lo + hi);
-            match feasible(mid) {
-                Some(g) => {
-                    lo = mid;
-                    best = g;
-                }
-                None => hi = mid,
-            }
-        }
-        factor = lo;
-        groups = best;
+        // Factor 1 needs a larger budget than the limit, so it is taken to fail.
+        let found = search::bisect(
+            1.0,
+            (lo, best),
+            search::Split::Linear,
+            40,
+            search::relative(1e-4),
+            feasible,
+        );
+        factor = found.at;
+        groups = found.value;
     }
     let group_texels = |g: &[usize], f: f64| -> u64 {
         g.iter()
