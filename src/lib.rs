@@ -4,9 +4,13 @@
 //! The pipeline, one module per stage (see `DEVELOPERS.md` for the method), run by [`bake`]:
 //! - [`scene`]: the glTF reader and the scene model every stage reads;
 //! - [`charts`] (stage 1), [`tonemap`] (the global operator), [`chart_texture`] (stage 2),
-//!   [`compress`] (stage 3), [`group`] and [`layout`] (stage 4), [`pack`] and [`raster`]
-//!   (stage 5); [`shading`] computes the quantity at a surface point for them;
-//! - [`report`]: the `report.json` of a bake;
+//!   [`compress`] (stage 3: error curves, or the paper's halving), [`allocate`], [`group`] and
+//!   [`layout`] (stage 4), [`mask`], [`pack`], [`raster`] and [`fit`] (stage 5); [`output`] and
+//!   [`simplify`] build the written mesh, [`metrics`] measures the error on it;
+//! - shared by the stages: [`frame`] (a chart's texel frame), [`search`] (the one bisection),
+//!   [`shading`] (the quantity at a surface point), [`mipmap`] (prefiltered base colour);
+//! - [`settings`]: one `Settings`, a part per stage; [`report`]: the `report.json` of a bake and
+//!   the stage bookkeeping ([`report::Recorder`]); [`write`]: the VRML97 and glTF writers;
 //! - [`inspect`]: statistics of a loaded scene;
 //! - [`sample`]: deterministic lit sample scenes with the character of simulation output.
 #![forbid(unsafe_code)]
@@ -109,25 +113,10 @@ pub fn bake(
     observer: &dyn Observer,
     sink: &mut dyn FnMut(AtlasId, &BakedAtlas) -> Result<(), BakeError>,
 ) -> Result<Baked, BakeError> {
-    let mut timings_s = BTreeMap::new();
-    // Peak memory per stage: the kernel's high-water mark is reset as each stage starts.
-    let mut peaks: BTreeMap<String, u64> = BTreeMap::new();
-    let mut peak = |name: &str| {
-        peaks.insert(name.to_string(), report::peak_rss_bytes());
-        report::reset_peak_rss();
-    };
-    peak("load");
-    let mut timed = |name: &str, start: Instant| {
-        let seconds = start.elapsed().as_secs_f64();
-        timings_s.insert(name.to_string(), seconds);
-        seconds
-    };
+    let mut record = report::Recorder::start();
 
     // Stage 1 - charts.
-    let start = Instant::now();
-    let charts = charts::build(scene, &settings.charts);
-    let s = timed("charts", start);
-    peak("charts");
+    let (charts, s) = record.stage("charts", || charts::build(scene, &settings.charts));
     observer.stage(&format!(
         "charts: {} charts from {} triangles ({s:.2} s)",
         charts.len(),
@@ -135,33 +124,38 @@ pub fn bake(
     ));
 
     // The global tone map, before any texel is computed.
-    let start = Instant::now();
-    let tonemap = tonemap::compute(scene, settings.texture.quantity, &settings.tonemap);
-    let s = timed("tonemap", start);
-    peak("tonemap");
+    let (tonemap, s) = record.stage("tonemap", || {
+        tonemap::compute(scene, settings.texture.quantity, &settings.tonemap)
+    });
     observer.stage(&format!(
         "tonemap: {:?} {:?}, white {:.4} ({s:.2} s)",
         tonemap.operator, tonemap.quantity, tonemap.white
     ));
 
-    // Stages 2 and 3 - chart textures and what halving them costs.
-    let measured = measure_charts(scene, charts, &tonemap, settings, &mut timings_s, observer);
+    // Stages 2 and 3 - chart textures and what halving them costs (they interleave, chart by
+    // chart, so their times are shares of one wall time).
+    let measured = measure_charts(scene, charts, &tonemap, settings, observer);
+    record.time("chart_textures", measured.seconds.0);
+    record.time("compress", measured.seconds.1);
+    record.peak("chart_textures_and_compress");
     let charts = measured.charts;
-    peak("chart_textures_and_compress");
 
     // Stage 4 - every chart's resolution, then grouping by bisection, fitting, packing.
-    let start = Instant::now();
-    let (sizes, allocation) = chart_sizes(&charts, &measured.frames, &measured.stage3, settings);
-    let shapes = |i: usize, frame: &frame::TexelFrame| mask::chart_mask(scene, &charts[i], frame);
-    let layout = layout::layout(
-        &sizes,
-        &settings.atlas,
-        settings.compress.min_size,
-        (settings.atlas.packer == settings::Packer::Shape).then_some(&shapes as layout::Shapes),
-    )?;
-    peak("group_and_pack");
-    let s = start.elapsed().as_secs_f64();
-    timings_s.insert("group_and_pack".to_string(), s);
+    let (stage4, s) = record.stage("group_and_pack", || {
+        let (sizes, allocation) =
+            chart_sizes(&charts, &measured.frames, &measured.stage3, settings);
+        let shapes =
+            |i: usize, frame: &frame::TexelFrame| mask::chart_mask(scene, &charts[i], frame);
+        let shape_packing = settings.atlas.packer == settings::Packer::Shape;
+        layout::layout(
+            &sizes,
+            &settings.atlas,
+            settings.compress.min_size,
+            shape_packing.then_some(&shapes as layout::Shapes),
+        )
+        .map(|layout| (sizes, allocation, layout))
+    });
+    let (sizes, allocation, layout) = stage4?;
     observer.stage(&format!(
         "group and pack: {} atlases, common scale {:.3}{} ({s:.2} s)",
         layout.atlases.len(),
@@ -174,31 +168,28 @@ pub fn bake(
 
     // The output mesh the VRML and unlit glTF writers write, simplified; the error is measured
     // on it, so it must exist before the atlases are baked.
-    let start = Instant::now();
-    let padding = settings.atlas.padding;
-    let split = output::Split::DoubleSided;
-    let mut mesh = output::build(scene, &charts, &layout, padding, split);
-    let full = mesh.triangle_count();
-    simplify::simplify(&mut mesh, settings.simplify.max_error_m);
-    peak("output_mesh");
-    let s = start.elapsed().as_secs_f64();
-    timings_s.insert("output_mesh".to_string(), s);
+    let ((mesh, full), s) = record.stage("output_mesh", || {
+        let split = output::Split::DoubleSided;
+        let mut mesh = output::build(scene, &charts, &layout, settings.atlas.padding, split);
+        let full = mesh.triangle_count();
+        simplify::simplify(&mut mesh, settings.simplify.max_error_m);
+        (mesh, full)
+    });
     observer.stage(&format!(
         "output mesh: {} triangles, simplified from {full} ({s:.2} s)",
         mesh.triangle_count()
     ));
 
-    // The measuring points of the error, on that mesh (their lookups follow each atlas).
+    // Stage 5 - bake each atlas from the source data, one at a time; the error's lookups follow
+    // each atlas (their time is the error's, not the bake's).
     let start = Instant::now();
     let what = settings.texture.quantity;
     let mut meter = metrics::ErrorMeter::new(scene, &charts, &mesh, &tonemap, what);
     let placing = start.elapsed();
     let mut lookups = Duration::ZERO;
-
-    // Stage 5 - bake each atlas from the source data, one at a time.
     let start = Instant::now();
     observer.baking(layout.atlases.iter().map(|a| a.charts.len() as u64).sum());
-    let mipmaps = match settings.texture.quantity {
+    let mipmaps = match what {
         shading::Quantity::Luminance => mipmap::Mipmaps::new(scene),
         shading::Quantity::Illuminance => mipmap::Mipmaps::none(),
     };
@@ -210,7 +201,7 @@ pub fn bake(
             atlas,
             settings.atlas.padding,
             settings.texture.jitter,
-            settings.texture.quantity,
+            what,
             &mipmaps,
             &tonemap,
             &|| observer.baked_one(),
@@ -220,27 +211,22 @@ pub fn bake(
         let looking = Instant::now();
         meter.atlas(i as u32, &display);
         lookups += looking.elapsed();
-        sink(
-            AtlasId(i as u32),
-            &BakedAtlas {
-                image: &image,
-                display: &display,
-                tonemap: &tonemap,
-            },
-        )?;
+        let atlas = BakedAtlas {
+            image: &image,
+            display: &display,
+            tonemap: &tonemap,
+        };
+        sink(AtlasId(i as u32), &atlas)?;
     }
-    peak("bake");
     let s = (start.elapsed() - lookups).as_secs_f64();
-    timings_s.insert("bake".to_string(), s);
+    record.time("bake", s);
+    record.peak("bake");
     observer.stage(&format!(
         "bake: {} atlases written ({s:.2} s)",
         layout.atlases.len()
     ));
-    let start = Instant::now();
-    let error = meter.finish(scene, &charts);
-    let error_time = placing + lookups + start.elapsed();
-    timings_s.insert("error".to_string(), error_time.as_secs_f64());
-    peak("error");
+    let (error, s) = record.stage("error", || meter.finish(scene, &charts));
+    record.time("error", s + (placing + lookups).as_secs_f64());
     observer.stage(&error.line());
 
     Ok(Baked {
@@ -255,8 +241,8 @@ pub fn bake(
         useful,
         error,
         layout_padding: settings.atlas.padding,
-        timings_s,
-        peak_rss_bytes: peaks,
+        timings_s: record.timings_s,
+        peak_rss_bytes: record.peak_rss_bytes,
     })
 }
 
@@ -297,6 +283,8 @@ struct MeasuredCharts {
     frames: Vec<frame::TexelFrame>,
     caps: chart_texture::CapReport,
     stage3: Vec<Stage3>,
+    /// Wall seconds of stage 2 and of stage 3.
+    seconds: (f64, f64),
 }
 
 /// The budget and rules of the error-driven allocation.
@@ -382,7 +370,6 @@ fn measure_charts(
     charts: Vec<charts::Chart>,
     tonemap: &tonemap::ToneMap,
     settings: &Settings,
-    timings_s: &mut BTreeMap<String, f64>,
     observer: &dyn Observer,
 ) -> MeasuredCharts {
     let start = Instant::now();
@@ -403,13 +390,12 @@ fn measure_charts(
     let render_cpu: f64 = measured.iter().map(|m| m.render.as_secs_f64()).sum();
     let compress_cpu: f64 = measured.iter().map(|m| m.compress.as_secs_f64()).sum();
     let share = render_cpu / (render_cpu + compress_cpu).max(1e-12);
-    timings_s.insert("chart_textures".to_string(), wall * share);
-    timings_s.insert("compress".to_string(), wall * (1.0 - share));
     let mut out = MeasuredCharts {
         charts: Vec::new(),
         frames: Vec::new(),
         caps,
         stage3: Vec::new(),
+        seconds: (wall * share, wall * (1.0 - share)),
     };
     for (i, m) in measured.into_iter().enumerate() {
         out.charts.push(charts::Chart {

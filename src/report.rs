@@ -190,6 +190,49 @@ pub fn build(
     }
 }
 
+/// The bookkeeping of a bake's stages: wall seconds per stage (report key `timings_s`) and the
+/// kernel's high-water mark of resident memory while each ran (`peak_rss_bytes_by_stage`; the
+/// mark is reset as each stage starts, so each figure is that stage's own peak).
+pub struct Recorder {
+    pub timings_s: BTreeMap<String, f64>,
+    pub peak_rss_bytes: BTreeMap<String, u64>,
+}
+
+impl Recorder {
+    /// Starts recording; what ran before (loading the scene) is the stage "load".
+    pub fn start() -> Recorder {
+        let mut r = Recorder {
+            timings_s: BTreeMap::new(),
+            peak_rss_bytes: BTreeMap::new(),
+        };
+        r.peak("load");
+        r
+    }
+
+    /// Runs one stage, recording its wall time and peak memory as `name`; returns its result
+    /// and its seconds.
+    pub fn stage<T>(&mut self, name: &str, run: impl FnOnce() -> T) -> (T, f64) {
+        let start = std::time::Instant::now();
+        let out = run();
+        let seconds = start.elapsed().as_secs_f64();
+        self.time(name, seconds);
+        self.peak(name);
+        (out, seconds)
+    }
+
+    /// Records the seconds of a stage its caller timed (stages that interleave with others).
+    pub fn time(&mut self, name: &str, seconds: f64) {
+        self.timings_s.insert(name.to_string(), seconds);
+    }
+
+    /// Records the peak memory since the last mark as `name`, and resets the mark.
+    pub fn peak(&mut self, name: &str) {
+        self.peak_rss_bytes
+            .insert(name.to_string(), peak_rss_bytes());
+        reset_peak_rss();
+    }
+}
+
 /// Resets the kernel's peak resident set size of this process (Linux `clear_refs` 5), so the next
 /// [`peak_rss_bytes`] covers only what runs after; does nothing where that is unavailable.
 pub fn reset_peak_rss() {
