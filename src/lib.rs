@@ -789,6 +789,40 @@ mod tests {
         assert!(baked.error.max <= 10.0, "{:?}", baked.error);
     }
 
+    /// A 4 m × 0.3 m constant strip at 1 cm: 400 × 30 texels at stage 2.
+    #[test]
+    fn a_long_thin_constant_chart_halves_along_its_length() {
+        let p = [
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(4.0, 0.0, 0.0),
+            DVec3::new(4.0, 0.0, -0.3),
+            DVec3::new(0.0, 0.0, -0.3),
+        ];
+        let scene = Scene::from_triangles(&p, &[[0, 1, 2], [0, 2, 3]], &[Vec3::splat(400.0); 4]);
+        let mut s = settings();
+        s.texture.texel_m = 0.01;
+        let size = |method| {
+            let mut s = s.clone();
+            s.allocation.method = method;
+            let baked = bake(&scene, &s, &Quiet, &mut |_, _| Ok(())).unwrap();
+            let (r, z) = (baked.resolutions[0], &baked.sizes[0]);
+            let (long, short) = if r.width > r.height {
+                (z.width, z.height)
+            } else {
+                (z.height, z.width)
+            };
+            assert_eq!(r.width.max(r.height), 400);
+            (long, short)
+        };
+        // The paper's isotropic rule stops once the short side is at --min-size (30 -> 16);
+        // the error curves halve the long axis on its own, down to the minimum.
+        let (paper_long, _) = size(settings::AllocationMethod::Paper);
+        assert!(paper_long >= 200, "{paper_long}");
+        let (long, short) = size(settings::AllocationMethod::Error);
+        assert_eq!(long, s.compress.min_size, "{long} x {short}");
+        assert!(short >= s.compress.min_size && short <= 30);
+    }
+
     #[test]
     fn the_error_allocation_never_exceeds_n_atlases() {
         let scene = crate::scene::load(
