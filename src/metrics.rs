@@ -6,12 +6,18 @@
 //! baked value at a point is a bilinear, clamp-to-edge lookup of the 8-bit atlas as written
 //! (rounded display values) at the UV interpolated barycentrically on its triangle — what a
 //! viewer shows. The reference is the tone-mapped quantity computed exactly from the input
-//! ([`crate::shading`]) at the matching input point: an output triangle belongs to one chart,
-//! and the point's coordinates in that chart's plane locate the chart's input triangle that
-//! contains it ([`ChartGrid`]; a chart's projection has no folds, so that triangle is unique up
-//! to shared edges). Where none does — simplification straightened a chart border, so the
-//! output reaches a little past the input there — the nearest triangle of the chart in the
-//! plane serves, at its closest point; such points are counted.
+//! ([`crate::shading`]) at the matching input point: the nearest point, in space, of the input
+//! triangles of the output triangle's chart (the chart is what that triangle simplifies, which
+//! also keeps the two sides of a thin object apart). The chart's plane only indexes the search
+//! ([`ChartGrid`]). It must not choose the point: the point with the same plane coordinates is
+//! where the atlas took its value from, so matching through the plane measures the bake against
+//! its own assumption. Where a simplified triangle lies off a curved chart, that point slides
+//! along the surface by the offset times the tangent of the surface's angle to the chart's
+//! direction, so fine texture and shadow detail shows displaced, and only the nearest point
+//! sees it. `samples/gallery.glb` at the default 1 mm (2026-12-15): the plane's point lies up
+//! to 2 mm (0.3 mm at the 99th percentile) from the nearest one, and the bake measures 47.36 dB
+//! through the plane, 46.81 dB at the nearest point (an independent nearest-point measurement,
+//! `scripts/crosscheck.py`: 46.75 dB). How far the points lie from the input is reported.
 //!
 //! Errors are in display levels (0–255, per channel): RMSE over all channels, PSNR with peak
 //! 255, and the 99th / 99.9th percentiles and maximum of each point's largest channel error.
@@ -20,7 +26,7 @@
 use glam::{DVec2, DVec3, Vec2, Vec3};
 use rayon::prelude::*;
 
-use crate::charts::{self, Chart};
+use crate::charts::{self, Chart, Projection};
 use crate::output::OutputMesh;
 use crate::scene::Scene;
 use crate::shading::{luma, quantity, Quantity, StratifiedPoints};
@@ -36,6 +42,11 @@ pub const MAX_PSNR_DB: f64 = 99.0;
 const MIN_POINTS_PER_RANKED_CHART: usize = 20;
 /// A point is inside a triangle when no barycentric weight is below minus this (rounding).
 const INSIDE_TOLERANCE: f64 = 1e-9;
+/// A point this close to the input point its chart plane locates, metres, is measured there
+/// without a search: no point of the chart can be nearer by more than this (the output's `f32`
+/// positions round by about 10⁻⁷ m per metre from the scene's centre, so points on planar
+/// charts mostly stop here).
+const ON_INPUT_M: f64 = 1e-6;
 
 /// One measuring point, with its reference.
 #[derive(Clone, Copy, Debug)]
@@ -48,22 +59,26 @@ struct Probe {
     reference_luma: f32,
 }
 
-/// Where a chart-plane point lies on a chart's input surface.
+/// Where a point lies on a chart's input surface.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Located {
     /// Scene triangle index.
     pub triangle: u32,
     /// Barycentric weights of the point (or of the triangle's closest point) in it.
     pub weights: DVec3,
-    /// Plane distance from the point to the triangle, metres: 0 when the triangle contains it.
+    /// Distance from the point to the triangle, metres: in the plane for [`ChartGrid::locate`]
+    /// (0 when the triangle contains it), in space for [`ChartGrid::nearest`].
     pub distance: f64,
 }
 
 /// A chart's input triangles in its plane, on a uniform grid of about one triangle per cell,
-/// for point location.
+/// for point location in the plane and nearest points in space.
 pub struct ChartGrid<'a> {
     triangles: &'a [u32],
+    projection: &'a Projection,
     corners: Vec<[DVec2; 3]>,
+    /// The same triangles' scene-local corners.
+    corners_3d: Vec<[DVec3; 3]>,
     min: DVec2,
     cell: f64,
     columns: usize,
@@ -90,9 +105,17 @@ impl<'a> ChartGrid<'a> {
             .max(extent.max_element() / n);
         let columns = (extent.x / cell).ceil().max(1.0) as usize;
         let rows = (extent.y / cell).ceil().max(1.0) as usize;
+        let corners_3d = (chart.triangles.iter())
+            .map(|&t| {
+                let vertices = scene.triangles[t as usize].vertices;
+                vertices.map(|v| scene.vertices.position[v as usize].as_dvec3())
+            })
+            .collect();
         let mut grid = ChartGrid {
             triangles: &chart.triangles,
+            projection: &chart.projection,
             corners,
+            corners_3d,
             min,
             cell,
             columns,
@@ -143,6 +166,16 @@ impl<'a> ChartGrid<'a> {
 
     /// The chart's input triangle containing plane point `q`, or else its nearest one.
     pub fn locate(&self, q: DVec2) -> Located {
+        let (t, weights, distance) = self.locate_local(q);
+        Located {
+            triangle: self.triangles[t],
+            weights,
+            distance,
+        }
+    }
+
+    /// [`Self::locate`] with the triangle's position in the chart's list.
+    fn locate_local(&self, q: DVec2) -> (usize, DVec3, f64) {
         // Step 1 - the triangle of q's cell that q is deepest inside.
         let (cx, cy) = self.cell_at(q);
         let mut best: Option<(f64, usize, DVec3)> = None;
@@ -155,11 +188,7 @@ impl<'a> ChartGrid<'a> {
         if let Some((depth, t, w)) = best {
             if depth >= -INSIDE_TOLERANCE {
                 let w = w.max(DVec3::ZERO);
-                return Located {
-                    triangle: self.triangles[t],
-                    weights: w / w.element_sum(),
-                    distance: 0.0,
-                };
+                return (t, w / w.element_sum(), 0.0);
             }
         }
         // Step 2 - none contains q: the nearest triangle, ring by ring of cells around q's. A
@@ -178,10 +207,46 @@ impl<'a> ChartGrid<'a> {
                 break;
             }
         }
+        (nearest.1, nearest.2, nearest.0)
+    }
+
+    /// The closest point to scene-local point `p` on the chart's input triangles, in space
+    /// (`distance` is the 3D distance). The plane only indexes the search: the point of the
+    /// plane at `p`'s projection, lifted back onto its triangle, bounds the distance by some
+    /// d, and a triangle within d of `p` projects within d of `p`'s projection (a projection
+    /// never lengthens), so only the cells within d are searched.
+    pub fn nearest(&self, p: DVec3) -> Located {
+        let q = self.projection.plane(p);
+        // Step 1 - the bound: the lifted point of the plane location.
+        let (k, w, _) = self.locate_local(q);
+        let [a, b, c] = self.corners_3d[k];
+        let bound = (a * w.x + b * w.y + c * w.z - p).length();
+        if bound <= ON_INPUT_M {
+            return Located {
+                triangle: self.triangles[k],
+                weights: w,
+                distance: bound,
+            };
+        }
+        let mut best = (bound * bound, k, w);
+        // Step 2 - every triangle in the cells within the bound.
+        let slack = DVec2::splat(bound * (1.0 + 1e-9) + 1e-12);
+        let (x0, y0) = self.cell_at(q - slack);
+        let (x1, y1) = self.cell_at(q + slack);
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                for &t in self.cell(x, y) {
+                    let (d2, w) = closest_point_3d(&self.corners_3d[t as usize], p);
+                    if d2 < best.0 {
+                        best = (d2, t as usize, w);
+                    }
+                }
+            }
+        }
         Located {
-            triangle: self.triangles[nearest.1],
-            weights: nearest.2,
-            distance: nearest.0,
+            triangle: self.triangles[best.1],
+            weights: best.2,
+            distance: best.0.sqrt(),
         }
     }
 }
@@ -232,15 +297,58 @@ fn closest_point(c: &[DVec2; 3], q: DVec2) -> (f64, DVec3) {
     best
 }
 
+/// Squared distance from `p` to a triangle in space and the barycentric weights of the
+/// triangle's closest point (Ericson, Real-Time Collision Detection, 5.1.5).
+fn closest_point_3d(c: &[DVec3; 3], p: DVec3) -> (f64, DVec3) {
+    let [a, b, cc] = *c;
+    let (ab, ac, ap) = (b - a, cc - a, p - a);
+    let weights = 'region: {
+        let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+        if d1 <= 0.0 && d2 <= 0.0 {
+            break 'region DVec3::X;
+        }
+        let bp = p - b;
+        let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+        if d3 >= 0.0 && d4 <= d3 {
+            break 'region DVec3::Y;
+        }
+        let vc = d1 * d4 - d3 * d2;
+        if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+            let v = d1 / (d1 - d3);
+            break 'region DVec3::new(1.0 - v, v, 0.0);
+        }
+        let cp = p - cc;
+        let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+        if d6 >= 0.0 && d5 <= d6 {
+            break 'region DVec3::Z;
+        }
+        let vb = d5 * d2 - d1 * d6;
+        if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+            let w = d2 / (d2 - d6);
+            break 'region DVec3::new(1.0 - w, 0.0, w);
+        }
+        let va = d3 * d6 - d5 * d4;
+        if va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0 {
+            let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+            break 'region DVec3::new(0.0, 1.0 - w, w);
+        }
+        let scale = 1.0 / (va + vb + vc);
+        let (v, w) = (vb * scale, vc * scale);
+        DVec3::new(1.0 - v - w, v, w)
+    };
+    let on = a * weights.x + b * weights.y + cc * weights.z;
+    ((on - p).length_squared(), weights)
+}
+
 /// The probes of one chart, all in one atlas.
 struct ChartProbes {
     /// Index into the final chart list.
     chart: u32,
     atlas: u32,
     probes: Vec<Probe>,
-    /// How many needed the nearest-triangle fallback, and their largest plane distance, m.
-    fallback: usize,
-    fallback_max_m: f64,
+    /// The sum and the largest of the probes' distances to their reference points, m.
+    distance_sum_m: f64,
+    distance_max_m: f64,
 }
 
 /// The probes on the output mesh, chart by chart.
@@ -276,9 +384,8 @@ fn probes(
     });
     let strata = StratifiedPoints::new(areas, ERROR_SAMPLES, ERROR_SEED);
 
-    // Step 2 - chart by chart in parallel: each point's UV as written and its position in the
-    // chart plane, the input triangle there (a grid of the chart's triangles) and the
-    // reference.
+    // Step 2 - chart by chart in parallel: each point's UV as written, the nearest point of the
+    // chart's input triangles (a grid of them in the chart plane) and the reference there.
     let runs: Vec<std::ops::Range<usize>> = triangles
         .chunk_by(|a, b| a.0 == b.0)
         .scan(0, |start, run| {
@@ -294,13 +401,12 @@ fn probes(
             }
             let (chart, p, _) = triangles[run.start];
             let grid = ChartGrid::new(scene, &charts[chart as usize]);
-            let projection = &charts[chart as usize].projection;
             let mut out = ChartProbes {
                 chart,
                 atlas: mesh.parts[p].atlas.0,
                 probes: Vec::with_capacity(points.len()),
-                fallback: 0,
-                fallback_max_m: 0.0,
+                distance_sum_m: 0.0,
+                distance_max_m: 0.0,
             };
             for i in points {
                 let (k, w) = strata.point(i);
@@ -308,11 +414,9 @@ fn probes(
                 let part = &mesh.parts[p];
                 let [a, b, c] = corners(triangles[k as usize]);
                 let [ua, ub, uc] = part.triangles[t].map(|v| part.uvs[v as usize].as_dvec2());
-                let at = grid.locate(projection.plane(a * w.x + b * w.y + c * w.z));
-                if at.distance > 0.0 {
-                    out.fallback += 1;
-                    out.fallback_max_m = out.fallback_max_m.max(at.distance);
-                }
+                let at = grid.nearest(a * w.x + b * w.y + c * w.z);
+                out.distance_sum_m += at.distance;
+                out.distance_max_m = out.distance_max_m.max(at.distance);
                 let linear = quantity(scene, at.triangle, at.weights.as_vec3(), what);
                 out.probes.push(Probe {
                     uv: (ua * w.x + ub * w.y + uc * w.z).as_vec2(),
@@ -354,10 +458,9 @@ pub struct ErrorMeter {
     relative: (f64, usize),
     /// Per chart: squared errors and points.
     per_chart: Vec<(f64, usize)>,
-    /// Probes measured against the nearest input triangle of their chart, none containing them.
-    fallback: usize,
-    /// Their largest distance to it in the chart plane, metres.
-    fallback_max_m: f64,
+    /// The probes' mean and largest distance to their reference points, metres.
+    distance_mean_m: f64,
+    distance_max_m: f64,
 }
 
 impl ErrorMeter {
@@ -371,10 +474,11 @@ impl ErrorMeter {
         what: Quantity,
     ) -> ErrorMeter {
         let pending = probes(scene, charts, mesh, tonemap, what);
-        let points = pending.iter().map(|c| c.probes.len()).sum();
+        let points: usize = pending.iter().map(|c| c.probes.len()).sum();
         ErrorMeter {
-            fallback: pending.iter().map(|c| c.fallback).sum(),
-            fallback_max_m: pending.iter().map(|c| c.fallback_max_m).fold(0.0, f64::max),
+            distance_mean_m: pending.iter().map(|c| c.distance_sum_m).sum::<f64>()
+                / points.max(1) as f64,
+            distance_max_m: pending.iter().map(|c| c.distance_max_m).fold(0.0, f64::max),
             pending,
             tonemap: *tonemap,
             squares: 0.0,
@@ -487,8 +591,8 @@ impl ErrorMeter {
             } else {
                 0.0
             },
-            fallback_points: self.fallback,
-            fallback_max_m: self.fallback_max_m,
+            surface_distance_mean_m: self.distance_mean_m,
+            surface_distance_max_m: self.distance_max_m,
             worst_charts,
         }
     }
@@ -522,11 +626,11 @@ pub struct ErrorReport {
     /// Mean |baked − reference| / reference of luminance in linear units, where the reference
     /// exceeds 1 % of white.
     pub rel_error_mean: f64,
-    /// Points no input triangle of their chart contains (simplification straightened its
-    /// border), measured at the nearest one's closest point.
-    pub fallback_points: usize,
-    /// Their largest distance to it in the chart plane, metres.
-    pub fallback_max_m: f64,
+    /// Mean distance from a point to its reference point (the nearest point of its chart's
+    /// input triangles), metres: how far the simplified output lies off the input surface.
+    pub surface_distance_mean_m: f64,
+    /// The largest such distance, metres.
+    pub surface_distance_max_m: f64,
     pub worst_charts: Vec<WorstChart>,
 }
 
@@ -534,7 +638,7 @@ impl ErrorReport {
     /// The terminal line.
     pub fn line(&self) -> String {
         format!(
-            "error: PSNR {:.1} dB, RMSE {:.2}, p99 {:.1}, p99.9 {:.1}, max {:.0} levels, mean relative {:.1} % ({} points on the output mesh, {} outside the input by up to {:.2} mm)",
+            "error: PSNR {:.1} dB, RMSE {:.2}, p99 {:.1}, p99.9 {:.1}, max {:.0} levels, mean relative {:.1} % ({} points on the output mesh, {:.3} mm from the input on average, up to {:.2} mm)",
             self.psnr,
             self.rmse,
             self.p99,
@@ -542,8 +646,8 @@ impl ErrorReport {
             self.max,
             100.0 * self.rel_error_mean,
             self.samples,
-            self.fallback_points,
-            1000.0 * self.fallback_max_m
+            1000.0 * self.surface_distance_mean_m,
+            1000.0 * self.surface_distance_max_m
         )
     }
 }
@@ -646,6 +750,71 @@ mod tests {
         assert!(outside > 2000 && outside < 4000, "{outside}");
     }
 
+    #[test]
+    fn closest_points_in_space_fall_in_each_region_of_a_triangle() {
+        let c = [DVec3::ZERO, DVec3::X, DVec3::Y];
+        let cases = [
+            // Above the inside, past a vertex, past an edge, past the long edge.
+            (
+                DVec3::new(0.25, 0.25, 1.0),
+                1.0,
+                DVec3::new(0.5, 0.25, 0.25),
+            ),
+            (DVec3::new(2.0, -1.0, 0.0), 2.0, DVec3::Y),
+            (DVec3::new(0.5, -1.0, 0.5), 1.25, DVec3::new(0.5, 0.5, 0.0)),
+            (DVec3::new(1.0, 1.0, 0.0), 0.5, DVec3::new(0.0, 0.5, 0.5)),
+        ];
+        for (p, squared, weights) in cases {
+            let (d2, w) = closest_point_3d(&c, p);
+            assert!((d2 - squared).abs() < 1e-12, "{p}: {d2}");
+            assert!((w - weights).length() < 1e-12, "{p}: {w}");
+        }
+    }
+
+    #[test]
+    fn the_nearest_point_is_what_a_search_of_every_triangle_finds() {
+        // Points up to 1 cm off a curved chart and past its ends and edges.
+        let (scene, _) = striped_arc();
+        let charts = charts::build(&scene, &Default::default());
+        assert_eq!(charts.len(), 1);
+        let chart = &charts[0];
+        let grid = ChartGrid::new(&scene, chart);
+        let corners: Vec<[DVec3; 3]> = (chart.triangles.iter())
+            .map(|&t| {
+                let vertices = scene.triangles[t as usize].vertices;
+                vertices.map(|v| scene.vertices.position[v as usize].as_dvec3())
+            })
+            .collect();
+        let mut rng = 0x2545_f491_4f6c_dd1d_u64;
+        let mut unit = || {
+            rng = rng
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (rng >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..5000 {
+            let phi = (45.0 + 90.0 * unit()).to_radians();
+            let r = 0.99 + 0.02 * unit();
+            let p = DVec3::new(r * phi.cos(), r * phi.sin(), 0.05 - 0.6 * unit()) - scene.origin;
+            let at = grid.nearest(p);
+            let nearest = (corners.iter())
+                .map(|c| closest_point_3d(c, p).0)
+                .fold(f64::INFINITY, f64::min)
+                .sqrt();
+            assert!(
+                (at.distance - nearest).abs() < 1e-12,
+                "{p}: {at:?} vs {nearest}"
+            );
+            let k = chart.triangles.iter().position(|&t| t == at.triangle);
+            let [a, b, c] = corners[k.unwrap()];
+            let on = a * at.weights.x + b * at.weights.y + c * at.weights.z;
+            assert!(
+                ((on - p).length() - at.distance).abs() < 1e-12,
+                "{p}: {at:?}"
+            );
+        }
+    }
+
     fn settings() -> Settings {
         let mut s = Settings::default();
         s.tonemap.white = White::Value(1000.0);
@@ -674,10 +843,10 @@ mod tests {
     #[test]
     fn the_error_is_measured_on_the_mesh_as_written() {
         let scene = quad(|x| (200.0 + 800.0 * x) as f32);
-        // As written: nothing outside the input.
+        // As written: on the input (up to f32 rounding).
         let (written, again) = measure(&scene, |_, _| {});
         assert_eq!(written.rmse, again.rmse);
-        assert_eq!(written.fallback_points, 0);
+        assert!(written.surface_distance_max_m < 1e-6, "{written:?}");
         assert!(written.psnr > 45.0, "{written:?}");
         // UVs shifted by a texel and a half along both axes (the ramp may run along either):
         // the mesh's own UVs are what is looked up.
@@ -691,7 +860,7 @@ mod tests {
             "{shifted:?} vs {written:?}"
         );
         // A corner pulled 2 cm past the input: points there are measured at the nearest input
-        // triangle and counted.
+        // point, up to 2 cm away.
         let (_, past) = measure(&scene, |mesh, _| {
             for part in &mut mesh.parts {
                 for p in &mut part.positions {
@@ -701,8 +870,149 @@ mod tests {
                 }
             }
         });
-        assert!(past.fallback_points > 0, "{past:?}");
-        assert!(past.fallback_max_m <= 0.02 + 1e-6, "{past:?}");
+        assert!(past.surface_distance_max_m > 0.015, "{past:?}");
+        assert!(past.surface_distance_max_m <= 0.02 + 1e-6, "{past:?}");
+    }
+
+    /// 80° of a cylinder of radius 1 m about the z axis (centred on +y), 0.5 m long, cut into
+    /// 200 facets along its arc, with illuminance in stripes along the arc (period 10 cm): the
+    /// scene, and its cross-section, a polyline of (x, y, lux) (scene-local metres).
+    fn striped_arc() -> (Scene, Vec<DVec3>) {
+        let (n, period) = (200, 0.1);
+        let (mut p, mut e) = (Vec::new(), Vec::new());
+        for i in 0..=n {
+            let phi = (50.0 + 80.0 * i as f64 / n as f64).to_radians();
+            let light = 500.0 + 400.0 * (phi * std::f64::consts::TAU / period).sin();
+            for z in [0.0, -0.5] {
+                p.push(DVec3::new(phi.cos(), phi.sin(), z));
+                e.push(Vec3::splat(light as f32));
+            }
+        }
+        // Vertex 2i lies at z = 0, 2i + 1 at z = -0.5; the triangles face outwards.
+        let triangles: Vec<[u32; 3]> = (0..n as u32)
+            .flat_map(|i| {
+                [
+                    [2 * i, 2 * i + 1, 2 * i + 2],
+                    [2 * i + 2, 2 * i + 1, 2 * i + 3],
+                ]
+            })
+            .collect();
+        let scene = Scene::from_triangles(&p, &triangles, &e);
+        let section = (0..=n)
+            .map(|i| {
+                let q = scene.vertices.position[2 * i].as_dvec3();
+                DVec3::new(q.x, q.y, scene.vertices.illuminance[2 * i].x as f64)
+            })
+            .collect();
+        (scene, section)
+    }
+
+    #[test]
+    fn on_a_curved_simplified_chart_the_reference_is_the_nearest_input_point() {
+        // Simplified by 5 mm, the output's chords cut up to 5 mm inside the arc, where the
+        // facets lean up to 40° from the chart's direction. The test's own measurement: its own
+        // area-uniform points on the output, the atlas as written there, against the input at
+        // (a) the nearest point of the arc and (b) the point the chart direction projects onto
+        // (what the chart plane locates).
+        let (scene, section) = striped_arc();
+        let mut s = settings();
+        s.simplify.max_error_m = 0.005;
+        let mut displays = Vec::new();
+        let baked = crate::bake(&scene, &s, &Quiet, &mut |_, atlas| {
+            displays.push(atlas.display.clone());
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(baked.charts.len(), 1);
+        assert!(
+            baked.mesh.triangle_count() < 100,
+            "{}",
+            baked.mesh.triangle_count()
+        );
+        let normal = baked.charts[0].projection.normal;
+        assert!(normal.z.abs() < 1e-9, "{normal}");
+        let across = DVec2::new(normal.y, -normal.x);
+        // (lux, distance) of the nearest point of the cross-section to q, and the lux where the
+        // line through q along the chart's direction meets it.
+        let nearest = |q: DVec2| {
+            let mut best = (0.0, f64::INFINITY);
+            for pair in section.windows(2) {
+                let (a, b) = (pair[0].truncate(), pair[1].truncate());
+                let s = ((q - a).dot(b - a) / (b - a).length_squared()).clamp(0.0, 1.0);
+                let d = (a + (b - a) * s - q).length();
+                if d < best.1 {
+                    best = (pair[0].z + (pair[1].z - pair[0].z) * s, d);
+                }
+            }
+            best
+        };
+        let along = |q: DVec2| {
+            let s = q.dot(across);
+            section
+                .windows(2)
+                .find_map(|pair| {
+                    let (a, b) = (
+                        pair[0].truncate().dot(across),
+                        pair[1].truncate().dot(across),
+                    );
+                    let t = (s - a) / (b - a);
+                    (0.0..=1.0)
+                        .contains(&t)
+                        .then(|| pair[0].z + (pair[1].z - pair[0].z) * t)
+                })
+                .unwrap_or_else(|| nearest(q).0)
+        };
+        let mut rng = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut unit = || {
+            rng = rng
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (rng >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let part = &baked.mesh.parts[0];
+        assert_eq!(baked.mesh.parts.len(), 1);
+        let corners = |t: &[u32; 3]| t.map(|v| part.positions[v as usize].as_dvec3());
+        let areas: Vec<f64> = (part.triangles.iter())
+            .map(|t| {
+                let [a, b, c] = corners(t);
+                0.5 * (b - a).cross(c - a).length()
+            })
+            .collect();
+        let total: f64 = areas.iter().sum();
+        let (mut at_nearest, mut at_plane, mut farthest, n) = (0.0, 0.0, 0.0f64, 200_000);
+        for _ in 0..n {
+            let mut pick = unit() * total;
+            let t = areas.iter().position(|&a| {
+                pick -= a;
+                pick <= 0.0
+            });
+            let t = &part.triangles[t.unwrap_or(areas.len() - 1)];
+            let (mut u, mut v) = (unit(), unit());
+            if u + v > 1.0 {
+                (u, v) = (1.0 - u, 1.0 - v);
+            }
+            let w = [1.0 - u - v, u, v];
+            let [a, b, c] = corners(t);
+            let q = (a * w[0] + b * w[1] + c * w[2]).truncate();
+            let [ua, ub, uc] = t.map(|i| part.uvs[i as usize].as_dvec2());
+            let uv = (ua * w[0] + ub * w[1] + uc * w[2]).as_vec2();
+            let baked_value = lookup(&displays[part.atlas.0 as usize], uv);
+            let display = |lux: f64| baked.tonemap.display(Vec3::splat(lux as f32));
+            let (lux, distance) = nearest(q);
+            farthest = farthest.max(distance);
+            at_nearest += (baked_value - display(lux)).length_squared() as f64;
+            at_plane += (baked_value - display(along(q))).length_squared() as f64;
+        }
+        let psnr = |squares: f64| 20.0 * (255.0 / (squares / (3 * n) as f64).sqrt()).log10();
+        let (at_nearest, at_plane) = (psnr(at_nearest), psnr(at_plane));
+        // The scene tells the two references apart, and the self-report is the nearest one.
+        assert!(farthest > 0.002, "{farthest}");
+        assert!(at_plane > at_nearest + 2.0, "{at_plane} vs {at_nearest}");
+        assert!(
+            (baked.error.psnr - at_nearest).abs() < 0.2,
+            "self-report {:.2} dB, nearest {at_nearest:.2}, chart plane {at_plane:.2}",
+            baked.error.psnr
+        );
     }
 
     #[test]
