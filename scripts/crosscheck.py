@@ -64,7 +64,9 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 # images differ wherever there is texture. Good bakes: 35.4-41.6 dB on the room's views,
 # 30.7-51.3 dB on the Cornell box's (the lowest is its floor seen from above). A wrong atlas
 # bound: 10.2-14.9 dB. The bar sits between, 8.7 dB under the worst good view and 7 dB over the
-# worst broken one.
+# worst broken one. (samples/gallery.glb, run by scripts/test.sh since 2026-12-15, has more
+# texture and curved detail per pixel: 24.4-35.2 dB on its views, the lowest from above; its
+# margin over the bar is the smallest, 2.4 dB.)
 MIN_PSNR_INPUT_VS_BAKED = 22.0
 # Check 4, the same atlases through two renderers (pyrender on OSMesa, view3dscene on Xvfb's
 # GLX: both Mesa, so texture filtering agrees closely). Good bakes: 75.4-84.3 dB on the room,
@@ -72,7 +74,7 @@ MIN_PSNR_INPUT_VS_BAKED = 22.0
 # coordinates move an edge across a pixel centre, carry all of the difference). The VRML's t not
 # flipped: 7.9-18.0 dB; a wrong atlas bound in the glTF: 7.9-14.9 dB. The bar is 16 dB under
 # the worst good view and 12 dB over the worst broken one. (A glTF UV shift of one texel gives
-# 47-52 dB here: check 3 is the one that catches that, by 6.6-9.9 dB.)
+# 47-52 dB here: check 3 is the one that catches that, by 6.6-9.9 dB.) The gallery: 54.0-61.9 dB.
 MIN_PSNR_GLTF_VS_VRML = 30.0
 # Checks 2 and 4: fraction of pixels that one render covers and the other does not (geometry
 # missing, culled from the wrong side, or misplaced); measured at most 0.17 % (silhouettes).
@@ -84,7 +86,14 @@ MAX_COVERAGE_MISMATCH = 0.01
 # independent points) by 0.065 and 0.028 dB (6 seeds; the delta-method sigma printed below says
 # 0.04 and 0.08), and the means agree: room 50.800 and 50.800 dB, Cornell box 55.169 and
 # 55.173 dB. At the default seeds: room +0.08 dB (+0.07 at --simplify-error 0.01), Cornell box
-# +0.08 dB (+0.08). A one-texel UV shift: -6.6 and -9.9 dB.
+# +0.08 dB (+0.08). A one-texel UV shift: -6.6 and -9.9 dB. The gallery (curved charts,
+# simplified, so the output lies off the input; textures finer than the atlas), 2026-12-15:
+# -0.06 dB at the default seed (-0.01 and -0.03 at seeds 1 and 2), where lumatlas's former
+# reference (the input point with the same chart-plane coordinates, not the nearest one) read
+# 0.61 dB better than this check. With --quantity illuminance the gallery's squared error is
+# a tail (its ten worst points, inside the lamp fixtures, carry 43 % of it at the default seed)
+# and this figure scatters by 2 dB over seeds (51.4-53.4; 53.6 at 4,000,000 points): no bar
+# holds there at 1,000,000 points.
 MAX_PSNR_DISAGREEMENT_DB = 0.3
 # Check 3: fraction of points on the output for which no input triangle facing the same way is
 # found within the tolerance (the output mesh must lie on the input surface).

@@ -35,3 +35,9 @@ cornell="$(mktemp -d)"
 cargo run --release --quiet -- bake samples/cornell.glb -o "$cornell"
 # --selftest also corrupts copies of the output and requires each to fail the checks.
 "$python" scripts/crosscheck.py samples/cornell.glb "$cornell" --selftest
+# The gallery: curved charts, simplified, base colour textures finer than the atlas, so the
+# output lies off the input and the self-report's matching input point is tested where it can
+# go wrong (about a minute: the bake, then the checks).
+gallery="$(mktemp -d)"
+cargo run --release --quiet -- bake samples/gallery.glb -o "$gallery"
+"$python" scripts/crosscheck.py samples/gallery.glb "$gallery"
