@@ -35,6 +35,10 @@ pub const SHAPE_PACKING_DENSITY: f64 = 0.85;
 /// A chart's coverage mask (undilated) in a frame, for the shape packer: `shapes(chart, frame)`.
 pub type Shapes<'a> = &'a (dyn Fn(usize, &TexelFrame) -> Mask + Sync);
 
+/// A chart's triangles in a frame, texel units, cut to it, for xatlas's packer:
+/// `triangles(chart, frame)`.
+pub type Triangles<'a> = &'a (dyn Fn(usize, &TexelFrame) -> Vec<[DVec2; 3]> + Sync);
+
 /// What stage 4 needs of a chart.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ChartSize {
@@ -146,12 +150,14 @@ fn texels(size: (u32, u32)) -> u64 {
 }
 
 /// Stage 4 and packing for all charts: padded rectangles by MaxRects, or, given `shapes`,
-/// coverage masks dilated by the padding by the shape packer.
+/// coverage masks dilated by the padding by the shape packer, or, given `triangles` too, by
+/// xatlas's packer.
 pub fn layout(
     sizes: &[ChartSize],
     settings: &AtlasSettings,
     min_size: u32,
     shapes: Option<Shapes>,
+    triangles: Option<Triangles>,
 ) -> Result<Layout, LayoutError> {
     let (n, s, p) = (
         settings.atlases as usize,
@@ -182,7 +188,7 @@ pub fn layout(
     }
 
     if let Some(shapes) = shapes {
-        return pack_across(sizes, settings, min_size, shapes).ok_or_else(over_budget);
+        return pack_across(sizes, settings, min_size, shapes, triangles).ok_or_else(over_budget);
     }
 
     // Step 1 - group by the paper's bisection on A, on padded compressed sizes, largest first.
@@ -317,12 +323,15 @@ const ACROSS_STEP: f64 = 0.95;
 /// charts fill what large ones leave anywhere. If some chart fits nowhere, all sides shrink by
 /// one common factor, found by coarse steps and then a bisection ([`crate::search`]). Each
 /// atlas is then re-packed alone into the smallest power-of-two size that holds it, and unused
-/// atlases are dropped. `None`: nothing packs even at the minimum sizes.
+/// atlases are dropped. Given `triangles`, xatlas's packer places the charts instead
+/// ([`pack::pack_xatlas`]), under the same factor search, and each atlas is cut to the
+/// power-of-two size its placements reach. `None`: nothing packs even at the minimum sizes.
 fn pack_across(
     sizes: &[ChartSize],
     settings: &AtlasSettings,
     min_size: u32,
     shapes: Shapes,
+    triangles: Option<Triangles>,
 ) -> Option<Layout> {
     let (n, s, p) = (
         settings.atlases as usize,
@@ -342,7 +351,18 @@ fn pack_across(
             .enumerate()
             .map(|(i, frame)| shapes(i, frame).dilate(p))
             .collect();
-        pack::pack_masks_across(&masks, n, s).map(|placed| (frames, masks, placed))
+        let placed = match triangles {
+            Some(triangles) => {
+                let uv: Vec<Vec<[DVec2; 3]>> = frames
+                    .par_iter()
+                    .enumerate()
+                    .map(|(i, frame)| triangles(i, frame))
+                    .collect();
+                pack::pack_xatlas(&uv, &masks, p, n, s)
+            }
+            None => pack::pack_masks_across(&masks, n, s),
+        };
+        placed.map(|placed| (frames, masks, placed))
     };
     let at_minimum = |f: f64| frames(f) == frames(0.0);
     let mut fail = None;
@@ -376,12 +396,34 @@ fn pack_across(
         if members.is_empty() {
             continue;
         }
-        let bin_masks: Vec<Mask> = members.iter().map(|&i| masks[i].clone()).collect();
         // Alone, the atlas's charts take the same first fits at full size, so this finds a
         // size whenever the shared packing did; a smaller one when they leave room.
-        let (width, height, placements) = match pack::pack_masks(&bin_masks, s) {
-            Some(packing) => (packing.width, packing.height, packing.placements),
-            None => (s, s, members.iter().map(|&i| placed[i].1).collect()),
+        let kept = || members.iter().map(|&i| placed[i].1).collect();
+        let (width, height, placements) = if triangles.is_some() {
+            let reach = |i: usize, along: bool| {
+                let (m, pl) = (&masks[i], placed[i].1);
+                let (w, h) = if pl.rotated {
+                    (m.height, m.width)
+                } else {
+                    (m.width, m.height)
+                };
+                if along {
+                    pl.x + w
+                } else {
+                    pl.y + h
+                }
+            };
+            let side = |along: bool| {
+                let r = members.iter().map(|&i| reach(i, along)).max().unwrap_or(1);
+                r.next_power_of_two().min(s)
+            };
+            (side(true), side(false), kept())
+        } else {
+            let bin_masks: Vec<Mask> = members.iter().map(|&i| masks[i].clone()).collect();
+            match pack::pack_masks(&bin_masks, s) {
+                Some(packing) => (packing.width, packing.height, packing.placements),
+                None => (s, s, kept()),
+            }
         };
         atlases.push(AtlasLayout {
             width,
@@ -430,7 +472,7 @@ mod tests {
     #[test]
     fn what_fits_is_not_scaled_and_uses_few_atlases() {
         let sizes = vec![chart(60, 60); 4];
-        let l = layout(&sizes, &SMALL, 16, None).unwrap();
+        let l = layout(&sizes, &SMALL, 16, None, None).unwrap();
         assert_eq!(l.scale_factor, 1.0);
         assert_eq!(l.atlases.len(), 1);
         assert_eq!((l.atlases[0].width, l.atlases[0].height), (128, 128));
@@ -444,7 +486,7 @@ mod tests {
     fn too_much_is_scaled_uniformly_into_n_atlases() {
         // 40 charts of 100² texels (plus padding) into 2 atlases of 256²: about a quarter each.
         let sizes = vec![chart(100, 100); 40];
-        let l = layout(&sizes, &SMALL, 16, None).unwrap();
+        let l = layout(&sizes, &SMALL, 16, None, None).unwrap();
         assert_eq!(l.atlases.len(), 2);
         assert!(
             l.scale_factor < 0.6 && l.scale_factor > 0.3,
@@ -464,7 +506,7 @@ mod tests {
     #[test]
     fn over_budget_even_at_the_minimum_is_an_error_with_numbers() {
         let sizes = vec![chart(100, 100); 600];
-        let e = layout(&sizes, &SMALL, 16, None).unwrap_err();
+        let e = layout(&sizes, &SMALL, 16, None, None).unwrap_err();
         assert_eq!(
             e,
             LayoutError::OverBudget {

@@ -153,11 +153,15 @@ pub fn bake(
     let start = Instant::now();
     let (sizes, allocation) = chart_sizes(&charts, &measured.frames, &measured.stage3, settings);
     let shapes = |i: usize, frame: &frame::TexelFrame| mask::chart_mask(scene, &charts[i], frame);
+    let triangles =
+        |i: usize, frame: &frame::TexelFrame| mask::chart_triangles(scene, &charts[i], frame);
+    let packer = settings.atlas.packer;
     let layout = layout::layout(
         &sizes,
         &settings.atlas,
         settings.compress.min_size,
-        (settings.atlas.packer == settings::Packer::Shape).then_some(&shapes as layout::Shapes),
+        (packer != settings::Packer::Rect).then_some(&shapes as layout::Shapes),
+        (packer == settings::Packer::Xatlas).then_some(&triangles as layout::Triangles),
     )?;
     peak("group_and_pack");
     let s = start.elapsed().as_secs_f64();
@@ -306,14 +310,14 @@ fn allocation_budget(settings: &Settings) -> allocate::Budget {
             * a.atlas_size as f64
             * a.atlas_size as f64
             * match a.packer {
-                settings::Packer::Shape => layout::SHAPE_PACKING_DENSITY,
+                settings::Packer::Shape | settings::Packer::Xatlas => layout::SHAPE_PACKING_DENSITY,
                 settings::Packer::Rect => layout::PACKING_DENSITY,
             }) as u64,
         max_side: a.max_chart_side(),
         padding: a.padding,
         min_size: settings.compress.min_size,
         threshold: settings.compress.threshold,
-        charge_coverage: a.packer == settings::Packer::Shape,
+        charge_coverage: a.packer != settings::Packer::Rect,
     }
 }
 

@@ -82,8 +82,8 @@ struct BakeArgs {
     /// Largest atlas side, texels (a power of two).
     #[arg(long, default_value_t = lumatlas::settings::DEFAULT_ATLAS_SIZE)]
     atlas_size: u32,
-    /// How charts are placed in an atlas: shape (coverage masks interlocked) or rect (MaxRects
-    /// on padded rectangles).
+    /// How charts are placed in an atlas: shape (coverage masks interlocked), rect (MaxRects
+    /// on padded rectangles) or xatlas (xatlas's packer on the charts' triangles).
     #[arg(long, value_enum, default_value_t = Packer::Shape)]
     packer: Packer,
     /// Gutter texels on each side of a chart in an atlas.

@@ -160,7 +160,7 @@ impl Mask {
     /// Sets every texel whose closed square meets the triangle `p` (texel units), widened by
     /// [`COVER_EPS`]. Row by row: the triangle's part in the row's strip is convex, so its
     /// x-extent is reached at the strip-clipped ends of the three edges.
-    fn cover_triangle(&mut self, p: &[DVec2; 3]) {
+    pub(crate) fn cover_triangle(&mut self, p: &[DVec2; 3]) {
         let lo = p[0].y.min(p[1].y).min(p[2].y) - COVER_EPS;
         let hi = p[0].y.max(p[1].y).max(p[2].y) + COVER_EPS;
         let Some((y0, y1)) = touched(lo, hi, self.height) else {
@@ -254,6 +254,31 @@ pub fn chart_mask(scene: &Scene, chart: &Chart, frame: &TexelFrame) -> Mask {
         mask.cover_triangle(&corners.map(|c| frame.texel_of(chart, c)));
     }
     mask
+}
+
+/// A chart's triangles in its texel frame (texel units), cut to the frame's box and fanned:
+/// what [`chart_mask`] covers, as triangles, for xatlas's packer.
+pub fn chart_triangles(scene: &Scene, chart: &Chart, frame: &TexelFrame) -> Vec<[DVec2; 3]> {
+    let frame_box = charts::Rect {
+        min: DVec2::ZERO,
+        max: DVec2::new(frame.width as f64, frame.height as f64),
+    };
+    let mut out = Vec::new();
+    for corners in charts::projected(scene, chart) {
+        let texel = corners.map(|c| frame.texel_of(chart, c));
+        let inside = texel
+            .iter()
+            .all(|t| t.x >= 0.0 && t.y >= 0.0 && t.x <= frame_box.max.x && t.y <= frame_box.max.y);
+        if inside {
+            out.push(texel);
+            continue;
+        }
+        let polygon = charts::clip_to_rect(&texel, &frame_box);
+        for k in 1..polygon.len().saturating_sub(1) {
+            out.push([polygon[0], polygon[k], polygon[k + 1]]);
+        }
+    }
+    out
 }
 
 #[cfg(test)]

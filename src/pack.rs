@@ -808,9 +808,253 @@ fn pack_masks_into(
     Some(placements)
 }
 
+/// How many texels more than the padding xatlas is first given around each chart: its
+/// rasteriser places a chart's texels half a texel off ours and stretches the chart to whole
+/// texels, so its footprint may sit up to a texel off our mask.
+const XATLAS_EXTRA_PADDING: u32 = 1;
+/// Further tries, one more texel of padding each, when our masks overlap at xatlas's spots.
+const XATLAS_RETRIES: u32 = 2;
+
+/// Packs charts with xatlas's packer (`PackCharts` on a UV mesh, see [`lumatlas_xatlas`]) into
+/// at most `bins` atlases of `side × side`. `triangles[i]` is chart i's triangles in its texel
+/// frame (cut to it), `masks[i]` its coverage mask dilated by `padding` (what the raster
+/// writes). xatlas places each chart whole, translated or transposed; the placement kept is
+/// xatlas's rounded to our texel grid, and it is checked: every dilated mask inside its atlas and
+/// no two overlapping (else xatlas gets one more texel of padding and packs again). Returns per
+/// chart its atlas and placement, or `None` if xatlas needs more than `bins` atlases or the
+/// check fails every time.
+pub fn pack_xatlas(
+    triangles: &[Vec<[glam::DVec2; 3]>],
+    masks: &[Mask],
+    padding: u32,
+    bins: usize,
+    side: u32,
+) -> Option<Vec<(usize, Placement)>> {
+    let mesh = XatlasMesh::new(triangles, masks, padding);
+    for extra in XATLAS_EXTRA_PADDING..=XATLAS_EXTRA_PADDING + XATLAS_RETRIES {
+        let pad = padding + extra;
+        let resolution = side.checked_sub(2 * pad).filter(|&r| r > 0)?;
+        let packing =
+            lumatlas_xatlas::pack(&mesh.uvs, &mesh.faces, &mesh.charts, pad, resolution, true)?;
+        if packing.atlases as usize > bins {
+            return None;
+        }
+        let placed = mesh.placements(&packing, padding, pad)?;
+        if fits_without_overlap(masks, &placed, bins, side) {
+            return Some(placed);
+        }
+    }
+    None
+}
+
+/// The UV mesh handed to xatlas: each chart's triangles, corners shared where they coincide (to
+/// 1/1024 texel), pieces of one chart joined by thin slivers so xatlas keeps it whole.
+struct XatlasMesh {
+    uvs: Vec<[f32; 2]>,
+    faces: Vec<[u32; 3]>,
+    charts: Vec<u32>,
+    /// Per chart, its vertices' range in `uvs`.
+    ranges: Vec<std::ops::Range<usize>>,
+}
+
+impl XatlasMesh {
+    fn new(triangles: &[Vec<[glam::DVec2; 3]>], masks: &[Mask], padding: u32) -> XatlasMesh {
+        let mut mesh = XatlasMesh {
+            uvs: Vec::new(),
+            faces: Vec::new(),
+            charts: Vec::new(),
+            ranges: Vec::new(),
+        };
+        for (c, chart) in triangles.iter().enumerate() {
+            let start = mesh.uvs.len();
+            let area = |t: &[glam::DVec2; 3]| (t[1] - t[0]).perp_dot(t[2] - t[0]).abs();
+            // A chart that is degenerate to xatlas (no triangle of any area) stands as its box.
+            let boxed;
+            let chart = if chart.iter().any(|t| area(t) > 1e-4) {
+                chart
+            } else {
+                let (w, h) = (
+                    (masks[c].width - 2 * padding) as f64,
+                    (masks[c].height - 2 * padding) as f64,
+                );
+                let q =
+                    [(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)].map(|(x, y)| glam::DVec2::new(x, y));
+                boxed = vec![[q[0], q[1], q[2]], [q[0], q[2], q[3]]];
+                &boxed
+            };
+            let mut index: HashMap<(i64, i64), u32> = HashMap::new();
+            let mut parent: Vec<u32> = Vec::new();
+            for t in chart.iter().filter(|t| area(t) > 1e-9) {
+                let ids = t.map(|p| {
+                    let key = ((p.x * 1024.0).round() as i64, (p.y * 1024.0).round() as i64);
+                    *index.entry(key).or_insert_with(|| {
+                        mesh.uvs.push([p.x as f32, p.y as f32]);
+                        parent.push(parent.len() as u32);
+                        (mesh.uvs.len() - 1) as u32
+                    })
+                });
+                mesh.faces.push(ids);
+                mesh.charts.push(c as u32);
+                let local = ids.map(|i| i - start as u32);
+                union(&mut parent, local[0], local[1]);
+                union(&mut parent, local[0], local[2]);
+            }
+            // Join the pieces: a sliver from each piece's first vertex to the first piece's.
+            let mut roots: Vec<u32> = Vec::new();
+            for v in 0..parent.len() as u32 {
+                let r = find(&mut parent, v);
+                if r == v {
+                    roots.push(v);
+                }
+            }
+            for &r in roots.iter().skip(1) {
+                let (a, b) = (start as u32 + roots[0], start as u32 + r);
+                let (pa, pb) = (mesh.uvs[a as usize], mesh.uvs[b as usize]);
+                let (dx, dy) = (pb[0] - pa[0], pb[1] - pa[1]);
+                let len = (dx * dx + dy * dy).sqrt().max(1e-6);
+                let off = [pb[0] - dy / len * 1e-2, pb[1] + dx / len * 1e-2];
+                mesh.uvs.push(off);
+                mesh.faces.push([a, b, (mesh.uvs.len() - 1) as u32]);
+                mesh.charts.push(c as u32);
+            }
+            mesh.ranges.push(start..mesh.uvs.len());
+        }
+        mesh
+    }
+
+    /// Our placements from xatlas's: a chart's smallest packed UV is its smallest input UV
+    /// plus xatlas's offset plus half a texel (xatlas aligns to texel centres), and xatlas's
+    /// atlas coordinates start `pad` texels in. `None` when a chart was not placed whole.
+    fn placements(
+        &self,
+        packing: &lumatlas_xatlas::Packing,
+        padding: u32,
+        pad: u32,
+    ) -> Option<Vec<(usize, Placement)>> {
+        self.ranges
+            .iter()
+            .map(|range| {
+                let atlas = packing.vertex_atlas[range.start]?;
+                let (mut lo_in, mut lo_out) = ([f32::MAX; 2], [f32::MAX; 2]);
+                for v in range.clone() {
+                    if packing.vertex_atlas[v] != Some(atlas) {
+                        return None;
+                    }
+                    for k in 0..2 {
+                        lo_in[k] = lo_in[k].min(self.uvs[v][k]);
+                        lo_out[k] = lo_out[k].min(packing.vertex_uv[v][k]);
+                    }
+                }
+                // Transposed when the packed extents follow the input's swapped.
+                let misfit = |swap: bool| -> f32 {
+                    range
+                        .clone()
+                        .map(|v| {
+                            let (i, o) = (self.uvs[v], packing.vertex_uv[v]);
+                            let (ix, iy) = if swap { (1, 0) } else { (0, 1) };
+                            ((o[0] - lo_out[0]) - (i[ix] - lo_in[ix])).abs()
+                                + ((o[1] - lo_out[1]) - (i[iy] - lo_in[iy])).abs()
+                        })
+                        .fold(0.0, f32::max)
+                };
+                let rotated = misfit(true) < misfit(false);
+                let (ix, iy) = if rotated { (1, 0) } else { (0, 1) };
+                // xatlas stretches a chart by less than a texel per axis; more is a split chart.
+                if misfit(rotated) > 2.0 {
+                    return None;
+                }
+                let origin =
+                    |k: usize, i: usize| (lo_out[k] - lo_in[i]).floor() as i64 + pad as i64;
+                let (x, y) = (
+                    origin(0, ix) - padding as i64,
+                    origin(1, iy) - padding as i64,
+                );
+                Some((
+                    atlas as usize,
+                    Placement {
+                        x: u32::try_from(x).ok()?,
+                        y: u32::try_from(y).ok()?,
+                        rotated,
+                    },
+                ))
+            })
+            .collect()
+    }
+}
+
+fn find(parent: &mut [u32], mut v: u32) -> u32 {
+    while parent[v as usize] != v {
+        parent[v as usize] = parent[parent[v as usize] as usize];
+        v = parent[v as usize];
+    }
+    v
+}
+
+fn union(parent: &mut [u32], a: u32, b: u32) {
+    let (a, b) = (find(parent, a), find(parent, b));
+    parent[a.max(b) as usize] = a.min(b);
+}
+
+/// Whether the masks, placed (transposed when rotated), lie inside their `side × side` atlases
+/// without two sharing a texel.
+pub fn fits_without_overlap(
+    masks: &[Mask],
+    placed: &[(usize, Placement)],
+    bins: usize,
+    side: u32,
+) -> bool {
+    let mut atlases: Vec<Mask> = (0..bins).map(|_| Mask::new(side, side)).collect();
+    for (mask, &(b, p)) in masks.iter().zip(placed) {
+        let (w, h) = if p.rotated {
+            (mask.height, mask.width)
+        } else {
+            (mask.width, mask.height)
+        };
+        if b >= bins || p.x + w > side || p.y + h > side {
+            return false;
+        }
+        for y in 0..mask.height {
+            for x in 0..mask.width {
+                if mask.get(x, y) {
+                    let (ax, ay) = if p.rotated {
+                        (p.x + y, p.y + x)
+                    } else {
+                        (p.x + x, p.y + y)
+                    };
+                    if atlases[b].get(ax, ay) {
+                        return false;
+                    }
+                    atlases[b].set(ax, ay);
+                }
+            }
+        }
+    }
+    true
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn xatlas_interlocks_triangles_whose_rectangles_cannot_fit() {
+        // 16 right triangles of 62 × 62 texels, padding 2: a 256² atlas holds only 3 × 3 of
+        // their padded boxes (66²), so only interlocking (a triangle and its transpose along
+        // the hypotenuse) packs them into one.
+        let (w, p) = (62u32, 2u32);
+        let t = [(0.0, 0.0), (w as f64, 0.0), (w as f64, w as f64)]
+            .map(|(x, y)| glam::DVec2::new(x, y));
+        let mut mask = Mask::new(w, w);
+        mask.cover_triangle(&t);
+        let masks = vec![mask.dilate(p); 16];
+        let triangles = vec![vec![t]; 16];
+        let placed = pack_xatlas(&triangles, &masks, p, 1, 256).expect("packs into one atlas");
+        assert!(placed.iter().all(|&(b, _)| b == 0));
+        assert!(fits_without_overlap(&masks, &placed, 1, 256));
+        // Two atlases' worth is refused when one is allowed.
+        let more = vec![vec![t]; 40];
+        assert!(pack_xatlas(&more, &vec![mask.dilate(p); 40], p, 1, 256).is_none());
+    }
 
     fn assert_valid(sizes: &[(u32, u32)], p: &Packing) {
         assert!(p.width.is_power_of_two() && p.height.is_power_of_two());

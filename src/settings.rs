@@ -22,6 +22,8 @@ pub enum Packer {
     Shape,
     /// Padded rectangles by MaxRects.
     Rect,
+    /// xatlas's packer (`PackCharts`) on the charts' triangles in their texel frames.
+    Xatlas,
 }
 
 /// The atlas budget. Stage 2 already needs it: its resolution caps are relative to it.
