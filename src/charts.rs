@@ -21,6 +21,13 @@
 //! angle of its chart's direction; no two members' projections overlap; a chart's plane
 //! coordinates are linear in position ([`Projection::plane`]), so any re-triangulation inside a
 //! chart maps exactly.
+//!
+//! With [`ChartMethod::Xatlas`], xatlas makes the charts instead ([`crate::xatlas_charts`]):
+//! every triangle still belongs to exactly one chart, of one material, but a chart's coordinates
+//! are xatlas's parametrisation, linear per member triangle only ([`Chart::uvs`]); the normal
+//! bound and the plane ([`Projection::plane`] is then only the mean direction's plane, which no
+//! stage reads for such a chart) do not hold. Stages read a chart's coordinates through
+//! [`projected`].
 
 use std::collections::HashMap;
 
@@ -34,17 +41,31 @@ pub const WELD_TOLERANCE: f64 = 1e-6;
 /// Default of [`ChartSettings::normal_angle_deg`].
 pub const DEFAULT_NORMAL_ANGLE_DEG: f64 = 45.0;
 
+/// Who makes the charts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum ChartMethod {
+    /// Ours: grown by normal angle, projected onto a plane each.
+    #[default]
+    Planar,
+    /// xatlas's segmentation and per-chart parametrisation (`ComputeCharts`).
+    Xatlas,
+}
+
 /// Options of stage 1.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ChartSettings {
-    /// Largest angle between a member's normal and its chart's direction, degrees. Default: 45.
+    /// Largest angle between a member's normal and its chart's direction, degrees (planar
+    /// charts only). Default: 45.
     pub normal_angle_deg: f64,
+    /// Who makes the charts. Default: planar.
+    pub method: ChartMethod,
 }
 
 impl Default for ChartSettings {
     fn default() -> Self {
         ChartSettings {
             normal_angle_deg: DEFAULT_NORMAL_ANGLE_DEG,
+            method: ChartMethod::Planar,
         }
     }
 }
@@ -101,10 +122,16 @@ pub struct Chart {
     pub source: ChartId,
     /// For a tile, its column and row in its chart's tile grid.
     pub tile: Option<(u32, u32)>,
+    /// Chart coordinates of each member's corners (same order as `triangles`), metres, for a
+    /// chart not made by projection (xatlas's); `None`: `projection.plane` of the corners.
+    pub uvs: Option<Vec<[DVec2; 3]>>,
 }
 
 /// Stage 1: all charts of a scene.
 pub fn build(scene: &Scene, settings: &ChartSettings) -> Vec<Chart> {
+    if settings.method == ChartMethod::Xatlas {
+        return crate::xatlas_charts::build(scene);
+    }
     let geometry = Geometry::new(scene);
     let welded = weld(scene);
     let adjacency = Adjacency::new(scene, &welded);
@@ -152,6 +179,7 @@ pub fn build(scene: &Scene, settings: &ChartSettings) -> Vec<Chart> {
                 triangles,
                 projection,
                 rect,
+                uvs: None,
             }
         })
         .collect()
@@ -475,7 +503,7 @@ fn overlap(a: &[DVec2; 3], b: &[DVec2; 3], epsilon: f64) -> bool {
 }
 
 /// Any orthonormal (u, v) with u × v = n.
-fn basis(n: DVec3) -> (DVec3, DVec3) {
+pub(crate) fn basis(n: DVec3) -> (DVec3, DVec3) {
     let helper = if n.x.abs() < 0.9 { DVec3::X } else { DVec3::Y };
     let u = helper.cross(n).normalize();
     (u, n.cross(u))
@@ -529,7 +557,7 @@ fn fit_plane(scene: &Scene, geometry: &Geometry, members: &[u32]) -> (Projection
 }
 
 /// Andrew's monotone chain; counter-clockwise, without collinear points.
-fn convex_hull(points: &mut [DVec2]) -> Vec<DVec2> {
+pub(crate) fn convex_hull(points: &mut [DVec2]) -> Vec<DVec2> {
     points.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
     if points.len() < 3 {
         return points.to_vec();
@@ -558,7 +586,7 @@ fn convex_hull(points: &mut [DVec2]) -> Vec<DVec2> {
 
 /// The rotation (radians) of the plane axes that minimises the hull's bounding rectangle: one of
 /// the rectangle's sides lies along a hull edge (Freeman & Shapira 1975).
-fn min_area_angle(hull: &[DVec2]) -> f64 {
+pub(crate) fn min_area_angle(hull: &[DVec2]) -> f64 {
     let mut best = (f64::INFINITY, 0.0);
     for k in 0..hull.len() {
         let e = hull[(k + 1) % hull.len()] - hull[k];
@@ -602,15 +630,22 @@ pub fn tile(scene: &Scene, chart: &Chart, texel_m: f64, max_side: u32) -> Vec<Ch
                 max: (min + DVec2::splat(side)).min(chart.rect.max),
             };
             let mut triangles = Vec::new();
+            let mut uvs = Vec::new();
             let mut area = 0.0;
             for (&t, p) in chart.triangles.iter().zip(&projected) {
                 let clipped = clip_to_rect(p, &rect);
                 if clipped.len() >= 3 {
                     let plane_area = polygon_area(&clipped);
                     if plane_area > 0.0 {
-                        let cos = triangle_normal(scene, t).dot(chart.projection.normal);
-                        area += plane_area / cos;
+                        area += if chart.uvs.is_some() {
+                            // Coordinates linear per triangle: the clipped share of its area.
+                            triangle_area(scene, t) * plane_area / polygon_area(p)
+                        } else {
+                            let cos = triangle_normal(scene, t).dot(chart.projection.normal);
+                            plane_area / cos
+                        };
                         triangles.push(t);
+                        uvs.push(*p);
                     }
                 }
             }
@@ -624,6 +659,7 @@ pub fn tile(scene: &Scene, chart: &Chart, texel_m: f64, max_side: u32) -> Vec<Ch
                     area,
                     source: chart.source,
                     tile: Some((i, j)),
+                    uvs: chart.uvs.is_some().then_some(uvs),
                 });
             }
         }
@@ -641,6 +677,14 @@ pub fn tiled_count(charts: &[Chart]) -> usize {
     sources.sort_unstable();
     sources.dedup();
     sources.len()
+}
+
+/// Surface area of a scene triangle, m².
+pub(crate) fn triangle_area(scene: &Scene, t: u32) -> f64 {
+    let [a, b, c] = scene.triangles[t as usize]
+        .vertices
+        .map(|v| scene.vertices.position[v as usize].as_dvec3());
+    0.5 * (b - a).cross(c - a).length()
 }
 
 fn triangle_normal(scene: &Scene, t: u32) -> DVec3 {
@@ -687,15 +731,19 @@ pub fn clip_to_rect(polygon: &[DVec2], rect: &Rect) -> Vec<DVec2> {
 }
 
 /// Signed area of a polygon (positive when counter-clockwise).
-fn polygon_area(polygon: &[DVec2]) -> f64 {
+pub(crate) fn polygon_area(polygon: &[DVec2]) -> f64 {
     let n = polygon.len();
     0.5 * (0..n)
         .map(|k| polygon[k].perp_dot(polygon[(k + 1) % n]))
         .sum::<f64>()
 }
 
-/// Per-vertex plane coordinates of a chart's triangles, for stages that rasterise them.
+/// Per-vertex chart coordinates of a chart's triangles (plane coordinates, or [`Chart::uvs`]),
+/// for stages that rasterise them.
 pub fn projected(scene: &Scene, chart: &Chart) -> Vec<[DVec2; 3]> {
+    if let Some(uvs) = &chart.uvs {
+        return uvs.clone();
+    }
     chart
         .triangles
         .iter()
@@ -907,6 +955,7 @@ mod tests {
                 &s,
                 &ChartSettings {
                     normal_angle_deg: angle,
+                    ..Default::default()
                 },
             );
             assert_within_angle(&s, &charts, angle);

@@ -36,6 +36,7 @@ pub mod shading;
 pub mod simplify;
 pub mod tonemap;
 pub mod write;
+pub mod xatlas_charts;
 
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
@@ -183,7 +184,8 @@ pub fn bake(
     let split = output::Split::DoubleSided;
     let mut mesh = output::build(scene, &charts, &layout, padding, split);
     let full = mesh.triangle_count();
-    simplify::simplify(&mut mesh, settings.simplify.max_error_m);
+    let placing = (charts.as_slice(), &layout, padding);
+    simplify::simplify(&mut mesh, settings.simplify.max_error_m, Some(placing));
     peak("output_mesh");
     let s = start.elapsed().as_secs_f64();
     timings_s.insert("output_mesh".to_string(), s);
@@ -195,7 +197,8 @@ pub fn bake(
     // The measuring points of the error, on that mesh (their lookups follow each atlas).
     let start = Instant::now();
     let what = settings.texture.quantity;
-    let mut meter = metrics::ErrorMeter::new(scene, &charts, &mesh, &tonemap, what);
+    let placing = (&layout, padding);
+    let mut meter = metrics::ErrorMeter::new(scene, &charts, &mesh, placing, &tonemap, what);
     let placing = start.elapsed();
     let mut lookups = Duration::ZERO;
 
@@ -695,13 +698,61 @@ mod tests {
             &Default::default(),
         )
         .unwrap();
-        for packer in [settings::Packer::Shape, settings::Packer::Rect] {
+        for packer in [
+            settings::Packer::Shape,
+            settings::Packer::Rect,
+            settings::Packer::Xatlas,
+        ] {
             let mut s = Settings::default();
             s.atlas.atlases = 2;
             s.atlas.atlas_size = 512;
             s.atlas.packer = packer;
             uvs_inside_rectangles(&scene, &s);
         }
+    }
+
+    #[test]
+    fn xatlas_charts_and_packer_bake_the_room_about_as_well_as_ours() {
+        let scene = crate::scene::load(
+            std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/samples/room.glb")),
+            &Default::default(),
+        )
+        .unwrap();
+        let mut s = Settings::default();
+        s.atlas.atlases = 1;
+        s.atlas.atlas_size = 1024;
+        let ours = bake(&scene, &s, &Quiet, &mut |_, _| Ok(())).unwrap();
+        s.charts.method = charts::ChartMethod::Xatlas;
+        s.atlas.packer = settings::Packer::Xatlas;
+        let theirs = bake(&scene, &s, &Quiet, &mut |_, _| Ok(())).unwrap();
+        assert!(theirs.charts.iter().all(|c| c.uvs.is_some()));
+        assert_eq!(theirs.layout.atlases.len(), 1);
+        // Every triangle in one xatlas chart (a tile may share a border triangle with the
+        // next tile of its chart).
+        let mut owner = vec![None; scene.triangles.len()];
+        for c in &theirs.charts {
+            for &t in &c.triangles {
+                assert!(
+                    owner[t as usize].is_none_or(|o| o == c.source),
+                    "triangle {t}"
+                );
+                owner[t as usize] = Some(c.source);
+            }
+        }
+        assert!(owner.iter().all(|o| o.is_some()));
+        // The dilated coverage masks, as placed, do not overlap.
+        let atlas = &theirs.layout.atlases[0];
+        let masks: Vec<mask::Mask> = atlas
+            .charts
+            .iter()
+            .map(|p| mask::chart_mask(&scene, &theirs.charts[p.chart], &p.frame()).dilate(2))
+            .collect();
+        let placed: Vec<(usize, pack::Placement)> =
+            atlas.charts.iter().map(|p| (0, p.placement)).collect();
+        assert!(pack::fits_without_overlap(&masks, &placed, 1, 1024));
+        // The measured error is close to ours (planar charts, shape packer).
+        let (a, b) = (ours.error.psnr, theirs.error.psnr);
+        assert!(b > a - 1.5, "xatlas {b:.2} dB against ours {a:.2} dB");
     }
 
     fn uvs_inside_rectangles(scene: &Scene, s: &Settings) {

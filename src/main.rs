@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use clap::{Parser, Subcommand};
 use lumatlas::chart_texture::TextureSettings;
-use lumatlas::charts::ChartSettings;
+use lumatlas::charts::{ChartMethod, ChartSettings};
 use lumatlas::compress::CompressSettings;
 use lumatlas::error::ErrorKind;
 use lumatlas::output::Split;
@@ -44,6 +44,10 @@ struct InputArgs {
 /// Options of the bake stages (defaults as in `Settings`).
 #[derive(clap::Args)]
 struct BakeArgs {
+    /// Stage 1: who makes the charts: planar (ours, by normal angle, one plane each) or xatlas
+    /// (xatlas's charts and per-chart parametrisation).
+    #[arg(long, value_enum, default_value_t = ChartMethod::Planar)]
+    charts: ChartMethod,
     /// Stage 1: largest angle between a triangle's normal and its chart's direction, degrees.
     #[arg(long, default_value_t = lumatlas::charts::DEFAULT_NORMAL_ANGLE_DEG)]
     normal_angle: f64,
@@ -169,6 +173,7 @@ impl BakeArgs {
             input,
             charts: ChartSettings {
                 normal_angle_deg: self.normal_angle,
+                method: self.charts,
             },
             tonemap: TonemapSettings {
                 operator: self.tonemap,
@@ -454,7 +459,8 @@ fn lightmap(
     let (charts, layout) = (&baked.charts, &baked.layout);
     let mut mesh =
         lumatlas::output::build(scene, charts, layout, baked.layout_padding, Split::Material);
-    lumatlas::simplify::simplify(&mut mesh, settings.simplify.max_error_m);
+    let placing = (charts.as_slice(), layout, baked.layout_padding);
+    lumatlas::simplify::simplify(&mut mesh, settings.simplify.max_error_m, Some(placing));
     let scale = baked.tonemap.white;
     let intensity = lightmap_intensity(scale, &main.tonemap);
     let look = Look::Lightmap {

@@ -9,7 +9,10 @@
 //! ([`crate::shading`]) at the matching input point: an output triangle belongs to one chart,
 //! and the point's coordinates in that chart's plane locate the chart's input triangle that
 //! contains it ([`ChartGrid`]; a chart's projection has no folds, so that triangle is unique up
-//! to shared edges). Where none does — simplification straightened a chart border, so the
+//! to shared edges). An xatlas chart has no plane: there the point the atlas UV shows starts a
+//! search ([`locate_under`]) for the input point under the output point (along the normal of
+//! the input triangle found), so what the simplified triangles' linear UVs distort is measured.
+//! Where none does — simplification straightened a chart border, so the
 //! output reaches a little past the input there — the nearest triangle of the chart in the
 //! plane serves, at its closest point; such points are counted.
 //!
@@ -17,11 +20,15 @@
 //! 255, and the 99th / 99.9th percentiles and maximum of each point's largest channel error.
 //! The relative error is in linear units, where the reference exceeds 1 % of white.
 
+use std::collections::HashMap;
+
 use glam::{DVec2, DVec3, Vec2, Vec3};
 use rayon::prelude::*;
 
 use crate::charts::{self, Chart};
+use crate::layout::{Layout, Placed};
 use crate::output::OutputMesh;
+use crate::raster::plane_of_atlas_uv;
 use crate::scene::Scene;
 use crate::shading::{luma, quantity, Quantity, StratifiedPoints};
 use crate::tonemap::ToneMap;
@@ -248,9 +255,17 @@ fn probes(
     scene: &Scene,
     charts: &[Chart],
     mesh: &OutputMesh,
+    (layout, padding): (&Layout, u32),
     tonemap: &ToneMap,
     what: Quantity,
 ) -> Vec<ChartProbes> {
+    // Each chart's placement and atlas size (xatlas charts start from the UV).
+    let mut placed: Vec<Option<(&Placed, (u32, u32))>> = vec![None; charts.len()];
+    for atlas in &layout.atlases {
+        for c in &atlas.charts {
+            placed[c.chart] = Some((c, (atlas.width, atlas.height)));
+        }
+    }
     // Step 1 - the output triangles in chart order (so each chart's points are consecutive)
     // and their stratified points.
     let mut triangles: Vec<(u32, usize, usize)> = mesh
@@ -295,6 +310,17 @@ fn probes(
             let (chart, p, _) = triangles[run.start];
             let grid = ChartGrid::new(scene, &charts[chart as usize]);
             let projection = &charts[chart as usize].projection;
+            let under = charts[chart as usize].uvs.as_ref().map(|uvs| {
+                let c = &charts[chart as usize];
+                let (placed, size) = placed[chart as usize].expect("every chart is placed");
+                let members: HashMap<u32, usize> = c
+                    .triangles
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &t)| (t, k))
+                    .collect();
+                (c, placed, size, members, uvs)
+            });
             let mut out = ChartProbes {
                 chart,
                 atlas: mesh.parts[p].atlas.0,
@@ -308,7 +334,15 @@ fn probes(
                 let part = &mesh.parts[p];
                 let [a, b, c] = corners(triangles[k as usize]);
                 let [ua, ub, uc] = part.triangles[t].map(|v| part.uvs[v as usize].as_dvec2());
-                let at = grid.locate(projection.plane(a * w.x + b * w.y + c * w.z));
+                let p = a * w.x + b * w.y + c * w.z;
+                let at = match &under {
+                    None => grid.locate(projection.plane(p)),
+                    Some((chart, placed, size, members, uvs)) => {
+                        let uv = ua * w.x + ub * w.y + uc * w.z;
+                        let start = plane_of_atlas_uv(placed, chart, padding, *size, uv);
+                        locate_under(scene, &grid, members, uvs, p, start)
+                    }
+                };
                 if at.distance > 0.0 {
                     out.fallback += 1;
                     out.fallback_max_m = out.fallback_max_m.max(at.distance);
@@ -323,6 +357,38 @@ fn probes(
             Some(out)
         })
         .collect()
+}
+
+/// For a chart with per-triangle coordinates: the input point under `p`, from `start` (the
+/// chart coordinates the texture shows at `p`): twice, `p` projected onto the plane of the
+/// triangle found, its weights there mapped to chart coordinates and located again. On a flat
+/// chart that is the plane projection; on a curved one the nearest input point along the
+/// triangle's normal.
+fn locate_under(
+    scene: &Scene,
+    grid: &ChartGrid,
+    members: &HashMap<u32, usize>,
+    uvs: &[[DVec2; 3]],
+    p: DVec3,
+    start: DVec2,
+) -> Located {
+    let mut at = grid.locate(start);
+    for _ in 0..2 {
+        let [a, b, c] = scene.triangles[at.triangle as usize]
+            .vertices
+            .map(|v| scene.vertices.position[v as usize].as_dvec3());
+        let (e1, e2, d) = (b - a, c - a, p - a);
+        let (d11, d12, d22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+        let det = d11 * d22 - d12 * d12;
+        if det <= 0.0 {
+            break;
+        }
+        let w1 = (d22 * d.dot(e1) - d12 * d.dot(e2)) / det;
+        let w2 = (d11 * d.dot(e2) - d12 * d.dot(e1)) / det;
+        let q = uvs[members[&at.triangle]];
+        at = grid.locate(q[0] * (1.0 - w1 - w2) + q[1] * w1 + q[2] * w2);
+    }
+    at
 }
 
 /// Bilinear, clamp-to-edge lookup of the 8-bit display image (as written to the PNG).
@@ -363,14 +429,16 @@ pub struct ErrorMeter {
 impl ErrorMeter {
     /// Places the probes on `mesh`, the output mesh of `charts` as written, and computes their
     /// references from `scene`.
+    /// `layout` and `padding` place the charts (as written).
     pub fn new(
         scene: &Scene,
         charts: &[Chart],
         mesh: &OutputMesh,
+        (layout, padding): (&Layout, u32),
         tonemap: &ToneMap,
         what: Quantity,
     ) -> ErrorMeter {
-        let pending = probes(scene, charts, mesh, tonemap, what);
+        let pending = probes(scene, charts, mesh, (layout, padding), tonemap, what);
         let points = pending.iter().map(|c| c.probes.len()).sum();
         ErrorMeter {
             fallback: pending.iter().map(|c| c.fallback).sum(),
@@ -664,7 +732,8 @@ mod tests {
         let mut mesh = baked.mesh.clone();
         change(&mut mesh, displays[0].width());
         let what = Quantity::Illuminance;
-        let mut meter = ErrorMeter::new(scene, &baked.charts, &mesh, &baked.tonemap, what);
+        let placing = (&baked.layout, settings().atlas.padding);
+        let mut meter = ErrorMeter::new(scene, &baked.charts, &mesh, placing, &baked.tonemap, what);
         for (a, display) in displays.iter().enumerate() {
             meter.atlas(a as u32, display);
         }

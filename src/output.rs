@@ -1,10 +1,13 @@
 //! The mesh the writers write: per atlas (and per double-sidedness, which VRML and glTF set per
 //! shape or material), the charts' triangles with their atlas texture coordinates.
 //!
-//! Every chart gets its own vertices, so chart borders are texture seams. A tile's triangles are
-//! clipped to the tile's rectangle in the chart plane and re-triangulated as fans; the clipped
-//! points take positions by barycentric interpolation, exact because plane coordinates are
-//! linear in position. Texture coordinates follow glTF (origin at the image's top-left).
+//! Every chart gets its own vertices, so chart borders are texture seams. A vertex's texture
+//! coordinates come from its chart coordinates ([`charts::projected`]: the plane's, or an
+//! xatlas chart's per-triangle ones, where a scene vertex takes one pair per chart). A tile's
+//! triangles are clipped to the tile's rectangle in chart coordinates and re-triangulated as
+//! fans; the clipped points take positions by barycentric interpolation, exact because chart
+//! coordinates are linear in position on each triangle. Texture coordinates follow glTF (origin
+//! at the image's top-left).
 
 use std::collections::HashMap;
 
@@ -125,16 +128,20 @@ fn add_chart(
     part: &mut Part,
 ) {
     let uv = |plane: DVec2| atlas_uv(placed, chart, padding, size, plane);
+    let projected = charts::projected(scene, chart);
     match chart.tile {
         None => {
-            // Shared source vertices stay shared within the chart.
-            let mut index: HashMap<u32, u32> = HashMap::new();
-            for &t in &chart.triangles {
-                let ids = scene.triangles[t as usize].vertices.map(|v| {
-                    *index.entry(v).or_insert_with(|| {
-                        let p = scene.vertices.position[v as usize];
-                        part.positions.push(p);
-                        part.uvs.push(uv(chart.projection.plane(p.as_dvec3())));
+            // Shared source vertices stay shared within the chart (where their chart
+            // coordinates agree, as they do but across an xatlas cut).
+            let mut index: HashMap<(u32, u64, u64), u32> = HashMap::new();
+            for (&t, plane) in chart.triangles.iter().zip(&projected) {
+                let vertices = scene.triangles[t as usize].vertices;
+                let ids = [0, 1, 2].map(|k| {
+                    let (v, q) = (vertices[k], plane[k]);
+                    let key = (v, q.x.to_bits(), q.y.to_bits());
+                    *index.entry(key).or_insert_with(|| {
+                        part.positions.push(scene.vertices.position[v as usize]);
+                        part.uvs.push(uv(q));
                         if part.material.is_some() {
                             part.source_uvs.push(scene.vertices.uv[v as usize]);
                         }
@@ -149,11 +156,10 @@ fn add_chart(
             // edge two triangles share differ only by rounding.
             let scale = 1e-6 * chart.rect.size().max_element();
             let mut index: HashMap<(i64, i64), u32> = HashMap::new();
-            for &t in &chart.triangles {
+            for (&t, &plane) in chart.triangles.iter().zip(&projected) {
                 let ids = scene.triangles[t as usize].vertices;
                 let corners = ids.map(|v| scene.vertices.position[v as usize].as_dvec3());
                 let source = ids.map(|v| scene.vertices.uv[v as usize]);
-                let plane = corners.map(|p| chart.projection.plane(p));
                 let mut polygon = charts::clip_to_rect(&plane, &chart.rect);
                 // A vertex on the border comes out twice: drop repeats (they make slivers).
                 polygon.dedup_by(|a, b| (*a - *b).length() <= scale);

@@ -72,6 +72,24 @@ pub fn atlas_uv(
     )
 }
 
+/// The chart coordinates at an atlas UV: the inverse of [`atlas_uv`].
+pub fn plane_of_atlas_uv(
+    placed: &Placed,
+    chart: &Chart,
+    padding: u32,
+    atlas: (u32, u32),
+    uv: DVec2,
+) -> DVec2 {
+    let column = uv.x * atlas.0 as f64 - (placed.placement.x + padding) as f64;
+    let row = uv.y * atlas.1 as f64 - (placed.placement.y + padding) as f64;
+    let t = if placed.placement.rotated {
+        DVec2::new(row, column)
+    } else {
+        DVec2::new(column, row)
+    };
+    placed.frame().plane_of(chart, t)
+}
+
 /// Bakes one atlas: fits its charts in parallel at their final resolution ([`fit_chart`]) and
 /// writes each into its own padded rectangle (the gutter ring included), then dilates the rest.
 /// `done` is called once per chart baked (for progress).

@@ -8,13 +8,34 @@
 //! sides of a border stay identical — no cracks, no T-junctions. The error limit is absolute, in
 //! metres. Vertices are only removed, never moved, so every remaining vertex keeps the atlas UV
 //! its chart's projection gave it, and the texture maps exactly.
+//!
+//! xatlas charts ([`crate::charts::Chart::uvs`]) are linear in position per input triangle
+//! only, so a coarser triangle's linear UVs show the texture a little off where the
+//! parametrisation bends. There the chart coordinates (metres, from the written UVs) are
+//! attributes of the simplification, weighted [`CHART_COORD_WEIGHT`] times positions: a collapse
+//! must keep the surface within the error limit and the point the texture shows on it within
+//! that share of it.
 
-use crate::charts::ChartId;
+use glam::DVec2;
+
+use crate::charts::{Chart, ChartId};
+use crate::layout::{Layout, Placed};
 use crate::output::OutputMesh;
+use crate::raster::plane_of_atlas_uv;
+
+/// How much more a shift of the texture on the surface weighs than a geometric deviation (xatlas
+/// charts). Measured on `samples/gallery.glb` at 1 × 2048, simplified at 1 mm, against 43.4 dB
+/// unsimplified: weight 1: 40.0 dB, 66,107 triangles; 4: 41.8 dB, 66,686; 16: 42.6 dB, 70,687.
+pub const CHART_COORD_WEIGHT: f32 = 16.0;
 
 /// Simplifies the mesh in place; `max_error_m` is the largest geometric deviation allowed (0
-/// leaves the mesh as it is).
-pub fn simplify(mesh: &mut OutputMesh, max_error_m: f64) {
+/// leaves the mesh as it is). `placing` (the charts, their layout and its padding) lets xatlas
+/// charts keep their texture in place (see above); `None` simplifies by geometry alone.
+pub fn simplify(
+    mesh: &mut OutputMesh,
+    max_error_m: f64,
+    placing: Option<(&[Chart], &Layout, u32)>,
+) {
     if max_error_m <= 0.0 || mesh.parts.is_empty() {
         return;
     }
@@ -33,14 +54,43 @@ pub fn simplify(mesh: &mut OutputMesh, max_error_m: f64) {
     // Step 2 - simplify as far as the error allows.
     let adapter = meshopt::VertexDataAdapter::new(meshopt::typed_to_bytes(&positions), 12, 0)
         .expect("12-byte positions at offset 0 make a valid adapter");
-    let kept = meshopt::simplify(
-        &indices,
-        &adapter,
-        0,
-        max_error_m as f32,
-        meshopt::SimplifyOptions::ErrorAbsolute,
-        None,
-    );
+    let coords = placing
+        .filter(|(charts, _, _)| charts.iter().any(|c| c.uvs.is_some()))
+        .map(|(charts, layout, padding)| chart_coords(mesh, charts, layout, padding));
+    let kept = match coords {
+        None => meshopt::simplify(
+            &indices,
+            &adapter,
+            0,
+            max_error_m as f32,
+            meshopt::SimplifyOptions::ErrorAbsolute,
+            None,
+        ),
+        Some(coords) => {
+            // meshoptimizer measures positions in its unit cube, attributes as given.
+            let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
+            for p in &positions {
+                for k in 0..3 {
+                    lo[k] = lo[k].min(p[k]);
+                    hi[k] = hi[k].max(p[k]);
+                }
+            }
+            let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f32::max).max(1e-9);
+            let unlocked = vec![false; positions.len()];
+            meshopt::simplify_with_attributes_and_locks(
+                &indices,
+                &adapter,
+                &coords,
+                &[CHART_COORD_WEIGHT / extent; 2],
+                2 * std::mem::size_of::<f32>(),
+                &unlocked,
+                0,
+                max_error_m as f32,
+                meshopt::SimplifyOptions::ErrorAbsolute,
+                None,
+            )
+        }
+    };
 
     // Step 3 - back into parts (a triangle's vertices all lie in its part's range), keeping
     // only the vertices still used. A vertex belongs to one chart (charts have their own
@@ -90,6 +140,35 @@ pub fn simplify(mesh: &mut OutputMesh, max_error_m: f64) {
         part.source_uvs = source_uvs;
     }
     mesh.parts.retain(|p| !p.triangles.is_empty());
+}
+
+/// Each vertex's chart coordinates (metres, from its atlas UV; charts without `uvs` give 0, as
+/// their UVs are linear in position anyway), two per vertex, all parts in order.
+fn chart_coords(mesh: &OutputMesh, charts: &[Chart], layout: &Layout, padding: u32) -> Vec<f32> {
+    let mut placed: Vec<Option<(&Placed, (u32, u32))>> = vec![None; charts.len()];
+    for atlas in &layout.atlases {
+        for c in &atlas.charts {
+            placed[c.chart] = Some((c, (atlas.width, atlas.height)));
+        }
+    }
+    let mut out = Vec::new();
+    for part in &mesh.parts {
+        let mut vertex_chart = vec![None; part.positions.len()];
+        for (t, chart) in part.triangles.iter().zip(&part.triangle_charts) {
+            t.iter()
+                .for_each(|&v| vertex_chart[v as usize] = Some(chart.0 as usize));
+        }
+        for (uv, chart) in part.uvs.iter().zip(vertex_chart) {
+            let q = match chart.and_then(|c| Some((c, placed[c]?))) {
+                Some((c, (p, size))) if charts[c].uvs.is_some() => {
+                    plane_of_atlas_uv(p, &charts[c], padding, size, uv.as_dvec2())
+                }
+                _ => DVec2::ZERO,
+            };
+            out.extend([q.x as f32, q.y as f32]);
+        }
+    }
+    out
 }
 
 #[cfg(test)]
@@ -159,7 +238,7 @@ mod tests {
     fn planar_charts_collapse_and_their_shared_border_stays_identical() {
         let mut mesh = two_grids(16);
         let before = mesh.triangle_count();
-        simplify(&mut mesh, 0.001);
+        simplify(&mut mesh, 0.001, None);
         assert!(
             mesh.triangle_count() * 20 <= before,
             "{} of {before} triangles left",
@@ -185,7 +264,7 @@ mod tests {
     fn zero_error_leaves_the_mesh_alone() {
         let mut mesh = two_grids(4);
         let before = mesh.clone();
-        simplify(&mut mesh, 0.0);
+        simplify(&mut mesh, 0.0, None);
         assert_eq!(mesh, before);
     }
 }
