@@ -2,10 +2,12 @@
 """Bake a scene over a grid of budgets with each method; tabulate and plot error against texture
 memory and against time.
 
-Usage: scripts/speed_vs_error.py SCENE.glb OUTDIR [--quick]
+Usage: scripts/speed_vs_error.py SCENE.glb OUTDIR [--quick] [--reuse]
 Methods: `default` (the error-driven allocation and the shape packer), `paper` (`--allocation
 paper --packer rect`: the paper's rule, MaxRects). Writes OUTDIR/speed_vs_error.md (a Markdown
-table) and OUTDIR/speed_vs_error.png, and leaves each bake in OUTDIR/runs/. Run with the Python
+table) and OUTDIR/speed_vs_error.png, and leaves each bake in OUTDIR/runs/ with its wall time in
+run.json; `--reuse` takes the bakes already there (a method added later then costs only its own
+bakes). Run with the Python
 of scripts/python_env.sh (matplotlib)."""
 import argparse
 import json
@@ -46,6 +48,8 @@ def main():
     parser.add_argument("scene")
     parser.add_argument("outdir")
     parser.add_argument("--quick", action="store_true", help=f"budgets {QUICK_BUDGETS} only")
+    parser.add_argument("--reuse", action="store_true",
+                        help="keep the bakes OUTDIR/runs already holds (report.json and run.json)")
     args = parser.parse_args()
     binary = os.path.join(ROOT, "target", "release", "lumatlas")
     subprocess.run(["cargo", "build", "--release", "--quiet"], cwd=ROOT, check=True)
@@ -55,7 +59,17 @@ def main():
     for atlases, size in budgets:
         for method, flags in METHODS.items():
             out = os.path.join(args.outdir, "runs", f"{atlases}x{size}_{method}")
-            report, seconds, error = bake(binary, args.scene, out, atlases, size, flags)
+            kept = os.path.join(out, "run.json")
+            if args.reuse and os.path.exists(kept):
+                with open(kept) as f:
+                    seconds = json.load(f)["seconds"]
+                with open(os.path.join(out, "report.json")) as f:
+                    report, error = json.load(f), ""
+            else:
+                report, seconds, error = bake(binary, args.scene, out, atlases, size, flags)
+                if report is not None:
+                    with open(kept, "w") as f:
+                        json.dump({"seconds": seconds, "flags": flags}, f)
             if report is None:
                 print(f"{atlases}x{size} {method}: failed: {error}", file=sys.stderr)
                 rows.append(dict(atlases=atlases, size=size, method=method, seconds=seconds,
