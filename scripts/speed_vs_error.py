@@ -4,7 +4,9 @@ memory and against time.
 
 Usage: scripts/speed_vs_error.py SCENE.glb OUTDIR [--quick]
 Methods: `default` (the error-driven allocation and the shape packer), `paper` (`--allocation
-paper --packer rect`: the paper's rule, MaxRects). Writes OUTDIR/speed_vs_error.md (a Markdown
+paper --packer rect`: the paper's rule, MaxRects), `xatlas` (`--charts xatlas --packer xatlas`:
+the xatlas backend, xatlas's charts, parametrisation and packer around our allocation and
+baking). Writes OUTDIR/speed_vs_error.md (a Markdown
 table) and OUTDIR/speed_vs_error.png, and leaves each bake in OUTDIR/runs/. Run with the Python
 of scripts/python_env.sh (matplotlib)."""
 import argparse
@@ -25,6 +27,7 @@ QUICK_BUDGETS = [(1, 512), (1, 2048), (4, 1024)]
 METHODS = {
     "default": [],
     "paper": ["--allocation", "paper", "--packer", "rect"],
+    "xatlas": ["--charts", "xatlas", "--packer", "xatlas"],
 }
 
 
