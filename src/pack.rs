@@ -812,6 +812,9 @@ fn pack_masks_into(
 /// rasteriser places a chart's texels half a texel off ours and stretches the chart to whole
 /// texels, so its footprint may sit up to a texel off our mask.
 const XATLAS_EXTRA_PADDING: u32 = 1;
+/// Twice the smallest triangle area (texels²) handed to xatlas: well above the FLT_EPSILON
+/// below which it ignores a face.
+const XATLAS_MIN_DOUBLE_AREA: f64 = 1e-5;
 /// Further tries, one more texel of padding each, when our masks overlap at xatlas's spots.
 const XATLAS_RETRIES: u32 = 2;
 
@@ -848,7 +851,8 @@ pub fn pack_xatlas(
 }
 
 /// The UV mesh handed to xatlas: each chart's triangles, corners shared where they coincide (to
-/// 1/1024 texel), pieces of one chart joined by thin slivers so xatlas keeps it whole.
+/// 1/1024 texel), triangles too thin for xatlas thickened a little, pieces of one chart joined by
+/// thin slivers so xatlas keeps it whole.
 struct XatlasMesh {
     uvs: Vec<[f32; 2]>,
     faces: Vec<[u32; 3]>,
@@ -870,7 +874,7 @@ impl XatlasMesh {
             let area = |t: &[glam::DVec2; 3]| (t[1] - t[0]).perp_dot(t[2] - t[0]).abs();
             // A chart that is degenerate to xatlas (no triangle of any area) stands as its box.
             let boxed;
-            let chart = if chart.iter().any(|t| area(t) > 1e-4) {
+            let chart = if chart.iter().any(|t| area(t) > 1e-3) {
                 chart
             } else {
                 let (w, h) = (
@@ -884,8 +888,17 @@ impl XatlasMesh {
             };
             let mut index: HashMap<(i64, i64), u32> = HashMap::new();
             let mut parent: Vec<u32> = Vec::new();
-            for t in chart.iter().filter(|t| area(t) > 1e-9) {
-                let ids = t.map(|p| {
+            // xatlas drops faces of area ≤ FLT_EPSILON texels², and a vertex of dropped faces
+            // only would come back unplaced: a thinner triangle (or one whose corners merged)
+            // is handed over as its longest edge and a fresh point just off it.
+            for t in chart {
+                let longest = (0..3)
+                    .map(|k| (t[(k + 1) % 3] - t[k]).length())
+                    .fold(0.0, f64::max);
+                if longest < 1e-4 {
+                    continue; // a point: nothing to place
+                }
+                let mut ids = t.map(|p| {
                     let key = ((p.x * 1024.0).round() as i64, (p.y * 1024.0).round() as i64);
                     *index.entry(key).or_insert_with(|| {
                         mesh.uvs.push([p.x as f32, p.y as f32]);
@@ -893,11 +906,78 @@ impl XatlasMesh {
                         (mesh.uvs.len() - 1) as u32
                     })
                 });
+                let q = ids.map(|i| {
+                    let [x, y] = mesh.uvs[i as usize];
+                    glam::DVec2::new(x as f64, y as f64)
+                });
+                if area(&q) <= XATLAS_MIN_DOUBLE_AREA {
+                    let (i, j) = [(0, 1), (1, 2), (2, 0)]
+                        .into_iter()
+                        .max_by(|&(a, b), &(c, d)| {
+                            (q[b] - q[a]).length().total_cmp(&(q[d] - q[c]).length())
+                        })
+                        .expect("three edges");
+                    let d = q[j] - q[i];
+                    let len = d.length();
+                    if len < 1e-4 {
+                        continue;
+                    }
+                    let normal = glam::DVec2::new(-d.y, d.x) / len;
+                    let off = (q[i] + q[j]) * 0.5
+                        + normal * (2.0 * XATLAS_MIN_DOUBLE_AREA / len).max(0.01);
+                    mesh.uvs.push([off.x as f32, off.y as f32]);
+                    parent.push(parent.len() as u32);
+                    ids = [ids[i], ids[j], (mesh.uvs.len() - 1) as u32];
+                }
                 mesh.faces.push(ids);
                 mesh.charts.push(c as u32);
                 let local = ids.map(|i| i - start as u32);
                 union(&mut parent, local[0], local[1]);
                 union(&mut parent, local[0], local[2]);
+            }
+            // A tile's content may not reach its frame's corners, but the frame must fit the
+            // atlas where xatlas puts the content: slivers to the corners it misses.
+            let (w, h) = (
+                (masks[c].width - 2 * padding) as f32,
+                (masks[c].height - 2 * padding) as f32,
+            );
+            for corner in [[0.0, 0.0], [w, h]] {
+                let near = (start..mesh.uvs.len()).min_by(|&a, &b| {
+                    let d = |v: usize| {
+                        (mesh.uvs[v][0] - corner[0]).abs() + (mesh.uvs[v][1] - corner[1]).abs()
+                    };
+                    d(a).total_cmp(&d(b))
+                });
+                let Some(near) = near else { continue };
+                let [x, y] = mesh.uvs[near];
+                let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
+                for v in &mesh.uvs[start..] {
+                    for k in 0..2 {
+                        lo[k] = lo[k].min(v[k]);
+                        hi[k] = hi[k].max(v[k]);
+                    }
+                }
+                let misses = if corner[0] == 0.0 {
+                    lo[0].max(lo[1]) > 0.5
+                } else {
+                    hi[0] < w - 0.5 || hi[1] < h - 0.5
+                };
+                if misses {
+                    let (dx, dy) = (corner[0] - x, corner[1] - y);
+                    let len = (dx * dx + dy * dy).sqrt().max(1e-6);
+                    mesh.uvs.push(corner);
+                    mesh.uvs
+                        .push([corner[0] - dy / len * 0.05, corner[1] + dx / len * 0.05]);
+                    let n = mesh.uvs.len() as u32;
+                    mesh.faces.push([near as u32, n - 2, n - 1]);
+                    mesh.charts.push(c as u32);
+                    parent.push(parent.len() as u32);
+                    parent.push(parent.len() as u32);
+                    let local = near as u32 - start as u32;
+                    let len = parent.len() as u32;
+                    union(&mut parent, local, len - 2);
+                    union(&mut parent, local, len - 1);
+                }
             }
             // Join the pieces: a sliver from each piece's first vertex to the first piece's.
             let mut roots: Vec<u32> = Vec::new();
@@ -912,7 +992,7 @@ impl XatlasMesh {
                 let (pa, pb) = (mesh.uvs[a as usize], mesh.uvs[b as usize]);
                 let (dx, dy) = (pb[0] - pa[0], pb[1] - pa[1]);
                 let len = (dx * dx + dy * dy).sqrt().max(1e-6);
-                let off = [pb[0] - dy / len * 1e-2, pb[1] + dx / len * 1e-2];
+                let off = [pb[0] - dy / len * 0.05, pb[1] + dx / len * 0.05];
                 mesh.uvs.push(off);
                 mesh.faces.push([a, b, (mesh.uvs.len() - 1) as u32]);
                 mesh.charts.push(c as u32);
