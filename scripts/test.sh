@@ -8,11 +8,11 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 
 echo "== cargo fmt --check"
-cargo fmt --check
+cargo fmt --check --all
 echo "== cargo clippy -D warnings"
-cargo clippy --release --all-targets --quiet -- -D warnings
+cargo clippy --release --workspace --all-targets --quiet -- -D warnings
 echo "== cargo test --release"
-cargo test --release
+cargo test --release --workspace
 echo "== glTF validator on the samples"
 cabin="$(mktemp -d)/cabin.glb"
 cargo run --release --quiet -- sample cabin --triangles 100000 -o "$cabin"
