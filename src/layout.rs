@@ -20,7 +20,7 @@ use crate::group;
 use crate::mask::Mask;
 use crate::pack::{self, Placement};
 use crate::search;
-use crate::settings::AtlasSettings;
+use crate::settings::{AtlasSettings, Packer};
 
 /// A group that does not pack shrinks its factor by this much per try.
 pub const SHRINK_STEP: f64 = 0.99;
@@ -121,6 +121,22 @@ pub enum LayoutError {
         needed: u64,
         budget: u64,
     },
+    /// The padded rectangles fit the texels, but the packer finds no placement (shapes and
+    /// rectangles leave gaps; xatlas's packer needs one texel more padding than ours).
+    #[error(
+        "the {packer} packer cannot place the {charts} charts in {atlases} atlases of \
+         {size}×{size} even at the minimum size, though their padded rectangles ({needed} \
+         texels) are within the budget ({budget}): use more atlases, a larger --atlas-size or \
+         another --packer"
+    )]
+    Unpackable {
+        packer: &'static str,
+        charts: usize,
+        atlases: u32,
+        size: u32,
+        needed: u64,
+        budget: u64,
+    },
 }
 
 /// The frame of chart size `c` shrunk to `w × h`: each axis stretches its texels so the texture
@@ -171,12 +187,27 @@ pub fn layout(
             .iter()
             .map(|c| texels(padded(c, 0.0, min_size, p)))
             .sum();
-        LayoutError::OverBudget {
-            charts: sizes.len(),
-            atlases: settings.atlases,
+        let (charts, atlases, budget) = (sizes.len(), settings.atlases, atlas_texels * n as u64);
+        if needed > budget {
+            return LayoutError::OverBudget {
+                charts,
+                atlases,
+                size: s,
+                needed,
+                budget,
+            };
+        }
+        LayoutError::Unpackable {
+            packer: match settings.packer {
+                Packer::Shape => "shape",
+                Packer::Rect => "rect",
+                Packer::Xatlas => "xatlas",
+            },
+            charts,
+            atlases,
             size: s,
             needed,
-            budget: atlas_texels * n as u64,
+            budget,
         }
     };
     let minimum: u64 = sizes
@@ -513,5 +544,25 @@ mod tests {
             }
         );
         assert!(e.to_string().contains("600 charts"));
+    }
+
+    #[test]
+    fn charts_whose_rectangles_fit_the_texels_but_not_the_atlases_are_unpackable() {
+        // 300 padded 20 × 20 squares are 120,000 texels of 131,072, but a 256² atlas holds
+        // 12 × 12 of them: 288 in two.
+        let sizes = vec![chart(100, 100); 300];
+        let e = layout(&sizes, &SMALL, 16, None, None).unwrap_err();
+        assert_eq!(
+            e,
+            LayoutError::Unpackable {
+                packer: "rect",
+                charts: 300,
+                atlases: 2,
+                size: 256,
+                needed: 300 * 20 * 20,
+                budget: 2 * 256 * 256
+            }
+        );
+        assert!(e.to_string().contains("--packer"), "{e}");
     }
 }
