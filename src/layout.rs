@@ -20,7 +20,7 @@ use crate::group;
 use crate::mask::Mask;
 use crate::pack::{self, Placement};
 use crate::search;
-use crate::settings::{AtlasSettings, Packer};
+use crate::settings::AtlasSettings;
 
 /// A group that does not pack shrinks its factor by this much per try.
 pub const SHRINK_STEP: f64 = 0.99;
@@ -130,7 +130,7 @@ pub enum LayoutError {
          another --packer"
     )]
     Unpackable {
-        packer: &'static str,
+        packer: String,
         charts: usize,
         atlases: u32,
         size: u32,
@@ -182,12 +182,15 @@ pub fn layout(
     );
     let atlas_texels = texels((s, s));
     let group_limit = (atlas_texels as f64 * PACKING_DENSITY) as u64;
+    // What the charts need at the minimum size, padding included: over the budget, no layout
+    // can exist; within it, a failure is the packer's.
+    let minimum: u64 = sizes
+        .iter()
+        .map(|c| texels(padded(c, 0.0, min_size, p)))
+        .sum();
+    let budget = atlas_texels * n as u64;
     let over_budget = || {
-        let needed: u64 = sizes
-            .iter()
-            .map(|c| texels(padded(c, 0.0, min_size, p)))
-            .sum();
-        let (charts, atlases, budget) = (sizes.len(), settings.atlases, atlas_texels * n as u64);
+        let (charts, atlases, needed) = (sizes.len(), settings.atlases, minimum);
         if needed > budget {
             return LayoutError::OverBudget {
                 charts,
@@ -198,11 +201,9 @@ pub fn layout(
             };
         }
         LayoutError::Unpackable {
-            packer: match settings.packer {
-                Packer::Shape => "shape",
-                Packer::Rect => "rect",
-                Packer::Xatlas => "xatlas",
-            },
+            // The name the command line gives it.
+            packer: clap::ValueEnum::to_possible_value(&settings.packer)
+                .map_or_else(String::new, |v| v.get_name().to_string()),
             charts,
             atlases,
             size: s,
@@ -210,11 +211,7 @@ pub fn layout(
             budget,
         }
     };
-    let minimum: u64 = sizes
-        .iter()
-        .map(|c| texels(padded(c, 0.0, min_size, p)))
-        .sum();
-    if minimum > atlas_texels * n as u64 {
+    if minimum > budget {
         return Err(over_budget());
     }
 
@@ -555,7 +552,7 @@ mod tests {
         assert_eq!(
             e,
             LayoutError::Unpackable {
-                packer: "rect",
+                packer: "rect".to_string(),
                 charts: 300,
                 atlases: 2,
                 size: 256,

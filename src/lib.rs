@@ -233,6 +233,7 @@ pub fn bake(
         layout.atlases.len()
     ));
     let (error, s) = record.stage("error", || meter.finish(scene, &charts));
+    // The error's time also holds placing its points and the lookups done atlas by atlas.
     record.time("error", s + (placing + lookups).as_secs_f64());
     observer.stage(&error.line());
 
