@@ -108,6 +108,20 @@ pub struct Layout {
     pub group_budget: u64,
 }
 
+impl Layout {
+    /// Per chart (of `charts`), its placement and the size of the atlas it is in; `None` for a
+    /// chart no atlas holds.
+    pub fn placements(&self, charts: usize) -> Vec<Option<(&Placed, (u32, u32))>> {
+        let mut placed = vec![None; charts];
+        for atlas in &self.atlases {
+            for c in &atlas.charts {
+                placed[c.chart] = Some((c, (atlas.width, atlas.height)));
+            }
+        }
+        placed
+    }
+}
+
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum LayoutError {
     #[error(

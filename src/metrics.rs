@@ -34,7 +34,7 @@ use glam::{DVec2, DVec3, Vec2, Vec3};
 use rayon::prelude::*;
 
 use crate::charts::{self, Chart, Projection};
-use crate::layout::{Layout, Placed};
+use crate::layout::Layout;
 use crate::output::OutputMesh;
 use crate::raster::plane_of_atlas_uv;
 use crate::scene::Scene;
@@ -370,12 +370,7 @@ fn probes(
     what: Quantity,
 ) -> Vec<ChartProbes> {
     // Each chart's placement and atlas size (xatlas charts start from the UV).
-    let mut placed: Vec<Option<(&Placed, (u32, u32))>> = vec![None; charts.len()];
-    for atlas in &layout.atlases {
-        for c in &atlas.charts {
-            placed[c.chart] = Some((c, (atlas.width, atlas.height)));
-        }
-    }
+    let placed = layout.placements(charts.len());
     // Step 1 - the output triangles in chart order (so each chart's points are consecutive)
     // and their stratified points.
     let mut triangles: Vec<(u32, usize, usize)> = mesh

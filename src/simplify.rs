@@ -19,7 +19,7 @@
 use glam::DVec2;
 
 use crate::charts::{Chart, ChartId};
-use crate::layout::{Layout, Placed};
+use crate::layout::Layout;
 use crate::output::OutputMesh;
 use crate::raster::plane_of_atlas_uv;
 
@@ -145,12 +145,7 @@ pub fn simplify(
 /// Each vertex's chart coordinates (metres, from its atlas UV; charts without `uvs` give 0, as
 /// their UVs are linear in position anyway), two per vertex, all parts in order.
 fn chart_coords(mesh: &OutputMesh, charts: &[Chart], layout: &Layout, padding: u32) -> Vec<f32> {
-    let mut placed: Vec<Option<(&Placed, (u32, u32))>> = vec![None; charts.len()];
-    for atlas in &layout.atlases {
-        for c in &atlas.charts {
-            placed[c.chart] = Some((c, (atlas.width, atlas.height)));
-        }
-    }
+    let placed = layout.placements(charts.len());
     let mut out = Vec::new();
     for part in &mesh.parts {
         let mut vertex_chart = vec![None; part.positions.len()];
