@@ -22,7 +22,7 @@
 
 use std::sync::OnceLock;
 
-use glam::{DVec2, Vec3};
+use glam::{DVec2, DVec3, Vec3};
 
 use crate::shading::{linear_to_srgb, srgb_to_linear};
 use crate::tonemap::{Operator, ToneMap};
@@ -268,7 +268,8 @@ fn add_row(row: &mut [f32; 9], taps: &Taps, ux: i64, uy: i64) {
 
 /// Solves for the display values of the filled texels. `x` holds x₀ (display values, grid
 /// layout) and receives the solution; `rhs` holds Bᵀf (grid layout). The channels share the
-/// matrix and are solved one after the other (a third of the memory of solving them at once).
+/// matrix and are solved together, each with its own step lengths (three independent
+/// conjugate-gradient runs, one pass over the stencils per step).
 pub fn solve(grid: &Grid, samples: &Samples, filled: &[bool], x: &mut [Vec3], rhs: Vec<Vec3>) {
     let stencils = Stencils::new(grid, samples, filled);
     let s = grid.stride() as isize;
@@ -280,70 +281,83 @@ pub fn solve(grid: &Grid, samples: &Samples, filled: &[bool], x: &mut [Vec3], rh
             _ => 1.0 / stencils.row(c)[4],
         })
         .collect();
-    // out = A v and returns Σ v·out, over the unknowns (rows 1..=h, columns 1..=w of the grid).
-    let apply = |v: &[f32], out: &mut [f32]| -> f64 {
-        let mut total = 0.0f64;
+    // out = A v and returns Σ v·out per channel, over the unknowns (rows 1..=h, columns 1..=w
+    // of the grid).
+    let apply = |v: &[Vec3], out: &mut [Vec3]| -> DVec3 {
+        let mut total = DVec3::ZERO;
         for y in 1..=grid.h {
-            let mut row_total = 0.0f32;
+            let mut row_total = Vec3::ZERO;
             for c in y * s as usize + 1..=y * s as usize + grid.w {
                 if stencils.index[c] == EMPTY {
                     continue;
                 }
                 let a = stencils.row(c);
-                let mut sum = 0.0f32;
-                for (coefficient, step) in a.iter().zip(steps) {
+                let mut sum = Vec3::ZERO;
+                for (&coefficient, step) in a.iter().zip(steps) {
                     sum += coefficient * v[(c as isize + step) as usize];
                 }
                 out[c] = sum;
                 row_total += v[c] * sum;
             }
-            total += row_total as f64;
+            total += row_total.as_dvec3();
         }
         total
     };
-    let (mut r, mut p, mut q) = (
-        vec![0.0f32; cells],
-        vec![0.0f32; cells],
-        vec![0.0f32; cells],
-    );
-    let mut xs = vec![0.0f32; cells];
-    for channel in 0..3 {
-        // r = b − A x₀ with b = Bᵀf + λx₀; p = z = D⁻¹r.
-        for c in 0..cells {
-            xs[c] = x[c][channel];
-        }
-        apply(&xs, &mut q);
-        let mut rz = 0.0f64;
-        for c in 0..cells {
-            r[c] = if stencils.index[c] == EMPTY {
-                0.0
+    let mut q = vec![Vec3::ZERO; cells];
+    // r = b − A x₀ with b = Bᵀf + λx₀; p = z = D⁻¹r.
+    apply(x, &mut q);
+    let mut r = rhs;
+    let mut rz = DVec3::ZERO;
+    for c in 0..cells {
+        r[c] = if stencils.index[c] == EMPTY {
+            Vec3::ZERO
+        } else {
+            r[c] + LAMBDA * x[c] - q[c]
+        };
+        rz += (r[c] * r[c] * inverse_diagonal[c]).as_dvec3();
+    }
+    let mut p: Vec<Vec3> = r
+        .iter()
+        .zip(&inverse_diagonal)
+        .map(|(r, d)| *r * *d)
+        .collect();
+    for _ in 0..ITERATIONS {
+        let pq = apply(&p, &mut q);
+        // A channel that has converged (or has nothing to solve) stops moving.
+        let live = |a: f64, b: f64| a > 0.0 && b > 0.0;
+        let alpha = Vec3::new(
+            if live(pq.x, rz.x) {
+                (rz.x / pq.x) as f32
             } else {
-                rhs[c][channel] + LAMBDA * xs[c] - q[c]
-            };
-            p[c] = r[c] * inverse_diagonal[c];
-            rz += (r[c] * p[c]) as f64;
-        }
-        for _ in 0..ITERATIONS {
-            let pq = apply(&p, &mut q);
-            if pq <= 0.0 || rz <= 0.0 {
-                break;
-            }
-            let alpha = (rz / pq) as f32;
-            let mut rz_next = 0.0f64;
-            for c in 0..cells {
-                xs[c] += alpha * p[c];
-                r[c] -= alpha * q[c];
-                rz_next += (r[c] * r[c] * inverse_diagonal[c]) as f64;
-            }
-            let beta = (rz_next / rz) as f32;
-            for c in 0..cells {
-                p[c] = r[c] * inverse_diagonal[c] + beta * p[c];
-            }
-            rz = rz_next;
-        }
+                0.0
+            },
+            if live(pq.y, rz.y) {
+                (rz.y / pq.y) as f32
+            } else {
+                0.0
+            },
+            if live(pq.z, rz.z) {
+                (rz.z / pq.z) as f32
+            } else {
+                0.0
+            },
+        );
+        let mut rz_next = DVec3::ZERO;
         for c in 0..cells {
-            x[c][channel] = xs[c];
+            x[c] += alpha * p[c];
+            r[c] -= alpha * q[c];
+            rz_next += (r[c] * r[c] * inverse_diagonal[c]).as_dvec3();
         }
+        let ratio = |a: f64, b: f64| if b > 0.0 { (a / b) as f32 } else { 0.0 };
+        let beta = Vec3::new(
+            ratio(rz_next.x, rz.x),
+            ratio(rz_next.y, rz.y),
+            ratio(rz_next.z, rz.z),
+        );
+        for c in 0..cells {
+            p[c] = r[c] * inverse_diagonal[c] + beta * p[c];
+        }
+        rz = rz_next;
     }
 }
 
