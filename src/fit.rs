@@ -45,9 +45,13 @@ use crate::tonemap::ToneMap;
 mod least_squares;
 use least_squares::{Display, Grid, Samples};
 
-/// One chart fitted on its padded rectangle (see the module's pixel contract).
+/// A window of a chart's padded rectangle fitted (see the module's pixel contract): the whole
+/// rectangle, or one tile of a large chart.
 pub struct FittedChart {
-    /// Padded width and height, texels.
+    /// The window's first padded column and row.
+    pub x: usize,
+    pub y: usize,
+    /// The window's width and height, texels.
     pub width: usize,
     pub height: usize,
     /// Linear quantity; zero where not `filled`.
@@ -59,8 +63,352 @@ pub struct FittedChart {
     pub filled: Vec<bool>,
 }
 
-/// Fits one chart at a resolution with `padding` gutter texels per side; `tonemap` gives the
-/// display values the least-squares step fits.
+/// Texels of a padded rectangle, `[x0, x1) × [y0, y1)`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Window {
+    pub x0: usize,
+    pub y0: usize,
+    pub x1: usize,
+    pub y1: usize,
+}
+
+impl Window {
+    fn width(&self) -> usize {
+        self.x1 - self.x0
+    }
+
+    fn height(&self) -> usize {
+        self.y1 - self.y0
+    }
+
+    /// The window grown by `margin` texels per side, within `w × h`.
+    fn grown(&self, margin: usize, w: usize, h: usize) -> Window {
+        Window {
+            x0: self.x0.saturating_sub(margin),
+            y0: self.y0.saturating_sub(margin),
+            x1: (self.x1 + margin).min(w),
+            y1: (self.y1 + margin).min(h),
+        }
+    }
+}
+
+/// Side of the tiles a large chart is fitted in, texels: small enough that an atlas's work
+/// spreads over every thread (one 2048² chart would otherwise hold one core), large enough that
+/// the margin each tile recomputes costs a few percent.
+pub const TILE: usize = 512;
+
+/// Texels of context around a tile. The fit of a texel depends on the samples within a few
+/// texels of it: its bilinear taps (1), the stencil of its row (1), and one more per conjugate-
+/// gradient step; a tile fitted with this margin matches the whole-chart fit except for the
+/// solver's step lengths, which are the tile's own.
+const TILE_MARGIN: usize = least_squares::ITERATIONS + 3;
+
+/// What fitting a chart needs of its triangles, gathered once for all of its tiles.
+pub struct Prepared<'a> {
+    scene: &'a Scene,
+    /// Padded width and height, texels.
+    pub width: usize,
+    pub height: usize,
+    padding: usize,
+    jitter: usize,
+    what: Quantity,
+    mipmaps: &'a Mipmaps,
+    tonemap: &'a ToneMap,
+    /// Triangles in padded texel coordinates.
+    corners: Vec<[DVec2; 3]>,
+    /// Each triangle's base colour footprint level.
+    lods: Vec<f32>,
+    surfaces: Vec<Surface>,
+    /// Local indices of the triangles on the chart's boundary.
+    boundary: Vec<usize>,
+}
+
+impl<'a> Prepared<'a> {
+    /// Step 1 - the chart's triangles in padded texel coordinates at a resolution with
+    /// `padding` gutter texels per side, each with its base colour footprint; `tonemap` gives
+    /// the display values the least-squares step fits.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        scene: &'a Scene,
+        chart: &Chart,
+        resolution: &TexelFrame,
+        padding: u32,
+        jitter: u32,
+        what: Quantity,
+        mipmaps: &'a Mipmaps,
+        tonemap: &'a ToneMap,
+    ) -> Prepared<'a> {
+        let n = jitter.max(1) as usize;
+        let pad = padding as usize;
+        let scale = 1.0 / resolution.texel;
+        let shift = DVec2::splat(padding as f64);
+        let corners: Vec<[DVec2; 3]> = charts::projected(scene, chart)
+            .into_iter()
+            .map(|c| c.map(|q| (q - chart.rect.min) * scale + shift))
+            .collect();
+        let lods = chart
+            .triangles
+            .iter()
+            .zip(&corners)
+            .map(|(&t, p)| footprint_lod(scene, t, p, n))
+            .collect();
+        let surfaces = chart
+            .triangles
+            .iter()
+            .map(|&t| Surface::of(scene, t))
+            .collect();
+        Prepared {
+            scene,
+            width: resolution.width as usize + 2 * pad,
+            height: resolution.height as usize + 2 * pad,
+            padding: pad,
+            jitter: n,
+            what,
+            mipmaps,
+            tonemap,
+            corners,
+            lods,
+            surfaces,
+            boundary: boundary_triangles(scene, chart),
+        }
+    }
+
+    /// The whole padded rectangle as one window, or tiles of [`TILE`]² when it is larger.
+    pub fn windows(&self) -> Vec<Window> {
+        let (w, h) = (self.width, self.height);
+        if w * h <= TILE * TILE {
+            return vec![Window {
+                x0: 0,
+                y0: 0,
+                x1: w,
+                y1: h,
+            }];
+        }
+        (0..h.div_ceil(TILE))
+            .flat_map(|j| {
+                (0..w.div_ceil(TILE)).map(move |i| Window {
+                    x0: i * TILE,
+                    y0: j * TILE,
+                    x1: ((i + 1) * TILE).min(w),
+                    y1: ((j + 1) * TILE).min(h),
+                })
+            })
+            .collect()
+    }
+
+    /// Fits the texels of `window`, from the samples of the window and a margin around it.
+    pub fn fit(&self, window: Window) -> FittedChart {
+        let whole = Window {
+            x0: 0,
+            y0: 0,
+            x1: self.width,
+            y1: self.height,
+        };
+        let area = if window == whole {
+            whole
+        } else {
+            window.grown(TILE_MARGIN, self.width, self.height)
+        };
+        let mut fitted = self.fit_area(area);
+        if area != window {
+            fitted = crop(fitted, window);
+        }
+        fitted
+    }
+
+    /// Steps 2-5 on the texels of `area`.
+    fn fit_area(&self, area: Window) -> FittedChart {
+        let scene = self.scene;
+        let n = self.jitter;
+        let pad = self.padding;
+        let (w, h) = (area.width(), area.height());
+        let offsets = sample_offsets(n as u32);
+        let corners = &self.corners;
+        let value = |i: usize, b: Vec3| {
+            let lod = self.lods[i];
+            self.surfaces[i].quantity_with(b, self.what, |id, uv| {
+                self.mipmaps.lookup(scene, id, uv, lod)
+            })
+        };
+        // The area's texel of padded texel (x, y).
+        let local = |x: usize, y: usize| (y - area.y0) * w + (x - area.x0);
+        let overlaps = |p: &[DVec2; 3], reach: f64| {
+            let lo = p[0].min(p[1]).min(p[2]) - DVec2::splat(reach);
+            let hi = p[0].max(p[1]).max(p[2]) + DVec2::splat(reach);
+            hi.x >= area.x0 as f64
+                && hi.y >= area.y0 as f64
+                && lo.x < area.x1 as f64
+                && lo.y < area.y1 as f64
+        };
+
+        // Step 2 - samples inside the chart: exact values (a sample on a shared edge counts
+        // once), summed per texel and, in display values, into the least-squares right-hand
+        // side Bᵀf.
+        let words = n.div_ceil(8);
+        let mut sum = vec![Vec3::ZERO; w * h];
+        let mut mask = vec![0u8; w * h * words];
+        let grid = Grid { w, h };
+        let taps = least_squares::taps(&offsets);
+        let display = Display::new(self.tonemap);
+        let mut rhs = vec![Vec3::ZERO; grid.cells()];
+        for (i, p) in corners.iter().enumerate() {
+            if !overlaps(p, 0.0) {
+                continue;
+            }
+            inside_samples(p, area, &offsets, |x, y, k, b| {
+                let texel = local(x, y);
+                let (word, bit) = (texel * words + k / 8, 1u8 << (k % 8));
+                if mask[word] & bit == 0 {
+                    mask[word] |= bit;
+                    let v = value(i, b);
+                    sum[texel] += v;
+                    let (lx, ly) = (x - area.x0, y - area.y0);
+                    if let Some(first) = grid.first_tap(lx, ly, &taps[k]) {
+                        let d = display.display(v);
+                        for (step, weight) in grid.tap_steps().into_iter().zip(taps[k].weights) {
+                            rhs[first + step] += weight * d;
+                        }
+                    }
+                }
+            });
+        }
+        let hits: Vec<u8> = (0..w * h)
+            .map(|texel| {
+                mask[texel * words..(texel + 1) * words]
+                    .iter()
+                    .map(|m| m.count_ones() as u8)
+                    .sum()
+            })
+            .collect();
+        let full = |texel: usize| hits[texel] as usize == n;
+
+        // Step 3 - per texel not fully inside, the nearest boundary triangle within reach. The
+        // chart's nearest point to an outside point lies on a boundary edge, so only triangles
+        // with one are candidates: the search costs the chart's perimeter, not its area.
+        // At least √2: every bilinear tap of a point inside the chart gets a value.
+        let reach = (pad as f64 + 1.0).max(1.5);
+        let mut nearest = vec![(f32::INFINITY, u32::MAX); w * h];
+        for &i in &self.boundary {
+            let p = &corners[i];
+            if !overlaps(p, reach) {
+                continue;
+            }
+            let lo = p[0].min(p[1]).min(p[2]) - DVec2::splat(reach);
+            let hi = p[0].max(p[1]).max(p[2]) + DVec2::splat(reach);
+            let (x0, y0) = (
+                (lo.x.floor().max(0.0) as usize).max(area.x0),
+                (lo.y.floor().max(0.0) as usize).max(area.y0),
+            );
+            let (x1, y1) = (
+                (hi.x.ceil() as usize).min(area.x1),
+                (hi.y.ceil() as usize).min(area.y1),
+            );
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    let texel = local(x, y);
+                    if full(texel) {
+                        continue;
+                    }
+                    let d = distance(DVec2::new(x as f64 + 0.5, y as f64 + 0.5), p);
+                    if d <= reach && (d as f32) < nearest[texel].0 {
+                        nearest[texel] = (d as f32, i as u32);
+                    }
+                }
+            }
+        }
+
+        // Step 4 - values: samples outside take the nearest boundary triangle's continued
+        // function.
+        let mut fitted = FittedChart {
+            x: area.x0,
+            y: area.y0,
+            width: w,
+            height: h,
+            values: vec![Vec3::ZERO; w * h],
+            covered: vec![false; w * h],
+            filled: vec![false; w * h],
+        };
+        let (pw, ph) = (self.width, self.height);
+        for texel in 0..w * h {
+            let inside = hits[texel] as usize;
+            let (x, y) = (area.x0 + texel % w, area.y0 + texel / w);
+            fitted.covered[texel] =
+                inside > 0 && (pad..pw - pad).contains(&x) && (pad..ph - pad).contains(&y);
+            let near = nearest[texel].1;
+            if inside == n || (near == u32::MAX && inside > 0) {
+                // Fully inside; or (never for a manifold chart) partly inside with no boundary
+                // triangle near: the covered samples' mean.
+                fitted.values[texel] = sum[texel] / inside as f32;
+                fitted.filled[texel] = true;
+            } else if near != u32::MAX {
+                let i = near as usize;
+                let mut total = sum[texel];
+                for (k, o) in offsets.iter().enumerate() {
+                    if mask[texel * words + k / 8] & (1u8 << (k % 8)) == 0 {
+                        let s = DVec2::new(x as f64 + o.x, y as f64 + o.y);
+                        // ρ ≥ 0, so clamping the quantity clamps the illuminance.
+                        total += value(i, barycentric(&corners[i], s)).max(Vec3::ZERO);
+                    }
+                }
+                fitted.values[texel] = total / n as f32;
+                fitted.filled[texel] = true;
+            }
+        }
+        drop((sum, nearest));
+
+        // Step 5 - least squares under the bilinear lookup, in display values, from the box
+        // values.
+        let inside = |texel: usize, k: usize| mask[texel * words + k / 8] & (1u8 << (k % 8)) != 0;
+        let full: Vec<bool> = (0..w * h).map(full).collect();
+        let samples = Samples {
+            taps: &taps,
+            inside: &inside,
+            full: &full,
+        };
+        let mut x = vec![Vec3::ZERO; grid.cells()];
+        let mut x0 = vec![Vec3::ZERO; w * h];
+        for texel in 0..w * h {
+            if fitted.filled[texel] {
+                x0[texel] = display.display(fitted.values[texel]);
+                x[grid.cell(texel % w, texel / w)] = x0[texel];
+            }
+        }
+        least_squares::solve(&grid, &samples, &fitted.filled, &mut x, rhs);
+        for texel in 0..w * h {
+            if fitted.filled[texel] {
+                let v = &mut fitted.values[texel];
+                let solved = x[grid.cell(texel % w, texel / w)];
+                *v = least_squares::to_linear(&display, *v, x0[texel], solved);
+            }
+        }
+        fitted
+    }
+}
+
+/// The texels of `window` out of a fit of a larger area.
+fn crop(fitted: FittedChart, window: Window) -> FittedChart {
+    let (w, h) = (window.width(), window.height());
+    let mut out = FittedChart {
+        x: window.x0,
+        y: window.y0,
+        width: w,
+        height: h,
+        values: Vec::with_capacity(w * h),
+        covered: Vec::with_capacity(w * h),
+        filled: Vec::with_capacity(w * h),
+    };
+    for y in window.y0..window.y1 {
+        let from = (y - fitted.y) * fitted.width + window.x0 - fitted.x;
+        out.values.extend_from_slice(&fitted.values[from..from + w]);
+        out.covered
+            .extend_from_slice(&fitted.covered[from..from + w]);
+        out.filled.extend_from_slice(&fitted.filled[from..from + w]);
+    }
+    out
+}
+
+/// Fits one chart at a resolution with `padding` gutter texels per side, its whole padded
+/// rectangle at once; `tonemap` gives the display values the least-squares step fits.
 #[allow(clippy::too_many_arguments)]
 pub fn fit_chart(
     scene: &Scene,
@@ -72,167 +420,25 @@ pub fn fit_chart(
     mipmaps: &Mipmaps,
     tonemap: &ToneMap,
 ) -> FittedChart {
-    let n = jitter.max(1) as usize;
-    let pad = padding as usize;
-    let (w, h) = (
-        resolution.width as usize + 2 * pad,
-        resolution.height as usize + 2 * pad,
+    let prepared = Prepared::new(
+        scene, chart, resolution, padding, jitter, what, mipmaps, tonemap,
     );
-    let offsets = sample_offsets(n as u32);
-
-    // Step 1 - triangles in padded texel coordinates, each with its base colour footprint.
-    let scale = 1.0 / resolution.texel;
-    let shift = DVec2::splat(padding as f64);
-    let corners: Vec<[DVec2; 3]> = charts::projected(scene, chart)
-        .into_iter()
-        .map(|c| c.map(|q| (q - chart.rect.min) * scale + shift))
-        .collect();
-    let lods: Vec<f32> = chart
-        .triangles
-        .iter()
-        .zip(&corners)
-        .map(|(&t, p)| footprint_lod(scene, t, p, n))
-        .collect();
-    let surfaces: Vec<Surface> = chart
-        .triangles
-        .iter()
-        .map(|&t| Surface::of(scene, t))
-        .collect();
-    let value = |i: usize, b: Vec3| {
-        let lod = lods[i];
-        surfaces[i].quantity_with(b, what, |id, uv| mipmaps.lookup(scene, id, uv, lod))
+    let whole = Window {
+        x0: 0,
+        y0: 0,
+        x1: prepared.width,
+        y1: prepared.height,
     };
-
-    // Step 2 - samples inside the chart: exact values (a sample on a shared edge counts once),
-    // summed per texel and, in display values, into the least-squares right-hand side Bᵀf.
-    let words = n.div_ceil(8);
-    let mut sum = vec![Vec3::ZERO; w * h];
-    let mut mask = vec![0u8; w * h * words];
-    let grid = Grid { w, h };
-    let taps = least_squares::taps(&offsets);
-    let display = Display::new(tonemap);
-    let mut rhs = vec![Vec3::ZERO; grid.cells()];
-    for (i, p) in corners.iter().enumerate() {
-        inside_samples(p, w, h, &offsets, |x, y, k, b| {
-            let texel = y * w + x;
-            let (word, bit) = (texel * words + k / 8, 1u8 << (k % 8));
-            if mask[word] & bit == 0 {
-                mask[word] |= bit;
-                let v = value(i, b);
-                sum[texel] += v;
-                if let Some(first) = grid.first_tap(x, y, &taps[k]) {
-                    let d = display.display(v);
-                    for (step, weight) in grid.tap_steps().into_iter().zip(taps[k].weights) {
-                        rhs[first + step] += weight * d;
-                    }
-                }
-            }
-        });
-    }
-    let hits = |texel: usize| -> usize {
-        mask[texel * words..(texel + 1) * words]
-            .iter()
-            .map(|m| m.count_ones() as usize)
-            .sum()
-    };
-
-    // Step 3 - per texel not fully inside, the nearest boundary triangle within reach. The
-    // chart's nearest point to an outside point lies on a boundary edge, so only triangles with
-    // one are candidates: the search costs the chart's perimeter, not its area.
-    // At least √2: every bilinear tap of a point inside the chart gets a value.
-    let reach = (padding as f64 + 1.0).max(1.5);
-    let mut nearest = vec![(f32::INFINITY, u32::MAX); w * h];
-    for i in boundary_triangles(scene, chart) {
-        let p = &corners[i];
-        let lo = p[0].min(p[1]).min(p[2]) - DVec2::splat(reach);
-        let hi = p[0].max(p[1]).max(p[2]) + DVec2::splat(reach);
-        let (x0, y0) = (
-            lo.x.floor().max(0.0) as usize,
-            lo.y.floor().max(0.0) as usize,
-        );
-        let (x1, y1) = ((hi.x.ceil() as usize).min(w), (hi.y.ceil() as usize).min(h));
-        for y in y0..y1 {
-            for x in x0..x1 {
-                let texel = y * w + x;
-                if hits(texel) == n {
-                    continue;
-                }
-                let d = distance(DVec2::new(x as f64 + 0.5, y as f64 + 0.5), p);
-                if d <= reach && (d as f32) < nearest[texel].0 {
-                    nearest[texel] = (d as f32, i as u32);
-                }
-            }
-        }
-    }
-
-    // Step 4 - values: samples outside take the nearest boundary triangle's continued function.
-    let mut fitted = FittedChart {
-        width: w,
-        height: h,
-        values: vec![Vec3::ZERO; w * h],
-        covered: vec![false; w * h],
-        filled: vec![false; w * h],
-    };
-    for texel in 0..w * h {
-        let inside = hits(texel);
-        let (x, y) = (texel % w, texel / w);
-        fitted.covered[texel] =
-            inside > 0 && (pad..w - pad).contains(&x) && (pad..h - pad).contains(&y);
-        let near = nearest[texel].1;
-        if inside == n || (near == u32::MAX && inside > 0) {
-            // Fully inside; or (never for a manifold chart) partly inside with no boundary
-            // triangle near: the covered samples' mean.
-            fitted.values[texel] = sum[texel] / inside as f32;
-            fitted.filled[texel] = true;
-        } else if near != u32::MAX {
-            let i = near as usize;
-            let mut total = sum[texel];
-            for (k, o) in offsets.iter().enumerate() {
-                if mask[texel * words + k / 8] & (1u8 << (k % 8)) == 0 {
-                    let s = DVec2::new(x as f64 + o.x, y as f64 + o.y);
-                    // ρ ≥ 0, so clamping the quantity clamps the illuminance.
-                    total += value(i, barycentric(&corners[i], s)).max(Vec3::ZERO);
-                }
-            }
-            fitted.values[texel] = total / n as f32;
-            fitted.filled[texel] = true;
-        }
-    }
-    drop((sum, nearest));
-
-    // Step 5 - least squares under the bilinear lookup, in display values, from the box values.
-    let inside = |texel: usize, k: usize| mask[texel * words + k / 8] & (1u8 << (k % 8)) != 0;
-    let full: Vec<bool> = (0..w * h).map(|t| hits(t) == n).collect();
-    let samples = Samples {
-        taps: &taps,
-        inside: &inside,
-        full: &full,
-    };
-    let mut x = vec![Vec3::ZERO; grid.cells()];
-    for texel in 0..w * h {
-        if fitted.filled[texel] {
-            x[grid.cell(texel % w, texel / w)] = display.display(fitted.values[texel]);
-        }
-    }
-    least_squares::solve(&grid, &samples, &fitted.filled, &mut x, rhs);
-    for texel in 0..w * h {
-        if fitted.filled[texel] {
-            let v = &mut fitted.values[texel];
-            let x0 = display.display(*v);
-            *v = least_squares::to_linear(&display, *v, x0, x[grid.cell(texel % w, texel / w)]);
-        }
-    }
-    fitted
+    prepared.fit(whole)
 }
 
 /// Calls `hit(column, row, offset index, barycentrics)` for every sample (texel corner + offset,
-/// in texel units) inside the triangle `p` over a `w × h` texture: the samples
+/// in texel units) of the texels of `window` inside the triangle `p`: the samples
 /// [`rasterise`] finds (edges inclusive), but row by row over each offset's span with the edge
 /// functions stepped, without a division per sample.
 fn inside_samples(
     p: &[DVec2; 3],
-    w: usize,
-    h: usize,
+    window: Window,
     offsets: &[DVec2],
     mut hit: impl FnMut(usize, usize, usize, Vec3),
 ) {
@@ -250,10 +456,13 @@ fn inside_samples(
     let lo = p[0].min(p[1]).min(p[2]);
     let hi = p[0].max(p[1]).max(p[2]);
     let (x0, y0) = (
-        lo.x.floor().max(0.0) as usize,
-        lo.y.floor().max(0.0) as usize,
+        (lo.x.floor().max(0.0) as usize).max(window.x0),
+        (lo.y.floor().max(0.0) as usize).max(window.y0),
     );
-    let (x1, y1) = ((hi.x.ceil() as usize).min(w), (hi.y.ceil() as usize).min(h));
+    let (x1, y1) = (
+        (hi.x.ceil() as usize).min(window.x1),
+        (hi.y.ceil() as usize).min(window.y1),
+    );
     for y in y0..y1 {
         for (k, o) in offsets.iter().enumerate() {
             let sy = y as f64 + o.y - p[0].y;
@@ -484,7 +693,13 @@ mod tests {
             crate::chart_texture::rasterise(&p, 20, 20, &offsets, |texel, b| {
                 want.push((key(texel, b), b))
             });
-            inside_samples(&p, 20, 20, &offsets, |x, y, _, b| {
+            let area = Window {
+                x0: 0,
+                y0: 0,
+                x1: 20,
+                y1: 20,
+            };
+            inside_samples(&p, area, &offsets, |x, y, _, b| {
                 got.push((key(y * 20 + x, b), b))
             });
             want.sort_by_key(|s| s.0);
@@ -497,6 +712,81 @@ mod tests {
             }
         }
         assert!(total > 10_000, "{total}");
+    }
+
+    #[test]
+    fn a_large_chart_fitted_in_tiles_matches_the_whole_fit() {
+        // A 0.9 × 0.7 m plane of 16 × 12 quads, lit by a bumpy function with a sharp step, at
+        // 1 mm texels: 904 × 704 padded texels, four tiles with seams through the step. The
+        // tiles differ from the whole fit only by their solver step lengths.
+        let (nx, nz) = (16, 12);
+        let mut p = Vec::new();
+        let mut e = Vec::new();
+        for j in 0..=nz {
+            for i in 0..=nx {
+                let (x, z) = (0.9 * i as f64 / nx as f64, 0.7 * j as f64 / nz as f64);
+                p.push(DVec3::new(x, 0.0, -z));
+                let step = if x > 0.5 { 800.0 } else { 100.0 };
+                e.push(Vec3::new(step + 300.0 * (7.0 * z).sin() as f32, step, 50.0));
+            }
+        }
+        let at = |i: u32, j: u32| j * (nx + 1) + i;
+        let mut triangles = Vec::new();
+        for j in 0..nz {
+            for i in 0..nx {
+                triangles.push([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
+                triangles.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+            }
+        }
+        let scene = Scene::from_triangles(&p, &triangles, &e);
+        let chart = &build(&scene, &ChartSettings::default())[0];
+        let tonemap = ToneMap {
+            operator: crate::tonemap::Operator::Linear,
+            quantity: Quantity::Illuminance,
+            white: 1000.0,
+            log_average: None,
+        };
+        let mipmaps = Mipmaps::none();
+        let frame = TexelFrame::isotropic(chart, 0.001);
+        let prepared = Prepared::new(
+            &scene,
+            chart,
+            &frame,
+            2,
+            4,
+            Quantity::Illuminance,
+            &mipmaps,
+            &tonemap,
+        );
+        let windows = prepared.windows();
+        assert_eq!(windows.len(), 4, "{windows:?}");
+        let whole = fit_chart(
+            &scene,
+            chart,
+            &frame,
+            2,
+            4,
+            Quantity::Illuminance,
+            &mipmaps,
+            &tonemap,
+        );
+        let (mut worst, mut seen) = (0.0f32, 0);
+        for window in windows {
+            let tile = prepared.fit(window);
+            for y in 0..tile.height {
+                for x in 0..tile.width {
+                    let k = y * tile.width + x;
+                    let w = (tile.y + y) * whole.width + tile.x + x;
+                    assert_eq!(tile.filled[k], whole.filled[w]);
+                    assert_eq!(tile.covered[k], whole.covered[w]);
+                    let d = tonemap.display(tile.values[k]) - tonemap.display(whole.values[w]);
+                    worst = worst.max(d.abs().max_element());
+                    seen += 1;
+                }
+            }
+        }
+        assert_eq!(seen, whole.width * whole.height);
+        assert!(worst < 0.05, "{worst} display levels");
     }
 
     #[test]

@@ -107,12 +107,13 @@ pub struct Quiet;
 impl Observer for Quiet {}
 
 /// Runs the method on a loaded scene. Each baked atlas goes to `sink` as soon as it is done,
-/// so only one atlas is held at a time.
+/// in atlas order, so at most two atlases are held at a time (one being written while the next
+/// is baked, on another thread).
 pub fn bake(
     scene: &Scene,
     settings: &Settings,
     observer: &dyn Observer,
-    sink: &mut dyn FnMut(AtlasId, &BakedAtlas) -> Result<(), BakeError>,
+    sink: &mut (dyn FnMut(AtlasId, &BakedAtlas) -> Result<(), BakeError> + Send),
 ) -> Result<Baked, BakeError> {
     let mut record = report::Recorder::start();
 
@@ -201,11 +202,11 @@ pub fn bake(
         shading::Quantity::Illuminance => mipmap::Mipmaps::none(),
     };
     let mut useful = Vec::with_capacity(layout.atlases.len());
-    for (i, atlas) in layout.atlases.iter().enumerate() {
+    let bake_one = |i: usize| {
         let image = raster::bake_atlas(
             scene,
             &charts,
-            atlas,
+            &layout.atlases[i],
             settings.atlas.padding,
             settings.texture.jitter,
             what,
@@ -213,8 +214,11 @@ pub fn bake(
             &tonemap,
             &|| observer.baked_one(),
         );
-        useful.push(image.useful());
         let display = raster::display_rgb8(&image, &tonemap);
+        (i, image, display)
+    };
+    let mut finish = |(i, image, display): (usize, raster::AtlasImage, image::RgbImage)| {
+        useful.push(image.useful());
         let looking = Instant::now();
         meter.atlas(i as u32, &display);
         lookups += looking.elapsed();
@@ -223,7 +227,17 @@ pub fn bake(
             display: &display,
             tonemap: &tonemap,
         };
-        sink(AtlasId(i as u32), &atlas)?;
+        sink(AtlasId(i as u32), &atlas)
+    };
+    // A pipeline two atlases deep: atlas i is measured and handed to the sink (PNG encoding,
+    // one thread) while atlas i + 1 is fitted (all threads, the first joining when done). The
+    // fit of one atlas alone leaves a core idle behind its largest chart and its dilation.
+    let mut pending = None;
+    for i in 0..=layout.atlases.len() {
+        let next = || (i < layout.atlases.len()).then(|| bake_one(i));
+        let (finished, baked) = rayon::join(|| pending.take().map(&mut finish), next);
+        finished.transpose()?;
+        pending = baked;
     }
     let s = (start.elapsed() - lookups).as_secs_f64();
     record.time("bake", s);

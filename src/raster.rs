@@ -2,7 +2,8 @@
 //! stage-2 textures), its charts fitted to what a viewer's bilinear lookup shows, then the rest
 //! filled by dilation, then written.
 //!
-//! Each chart is fitted on its whole padded rectangle by [`crate::fit::fit_chart`]: texels start
+//! Each chart is fitted on its whole padded rectangle (a large one tile by tile) by
+//! [`crate::fit::Prepared::fit`]: texels start
 //! from the quantity box-filtered over their footprint, continued past the chart's border where
 //! the footprint leaves it (partly covered texels and the gutter ring), and are then fitted by
 //! least squares to what a bilinear lookup should show inside the chart, so a lookup near the
@@ -27,7 +28,9 @@ use glam::{DVec2, Vec2, Vec3};
 use rayon::prelude::*;
 
 use crate::charts::Chart;
-use crate::fit::{fit_chart, FittedChart};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use crate::fit::{FittedChart, Prepared, Window};
 use crate::layout::{AtlasLayout, Placed};
 use crate::mipmap::Mipmaps;
 use crate::scene::Scene;
@@ -91,8 +94,8 @@ pub fn plane_of_atlas_uv(
     placed.frame().plane_of(chart, t)
 }
 
-/// Bakes one atlas: fits its charts in parallel at their final resolution ([`fit_chart`]) and
-/// writes each into its own padded rectangle (the gutter ring included), then dilates the rest.
+/// Bakes one atlas: fits its charts in parallel at their final resolution ([`Prepared::fit`],
+/// large charts tile by tile) and writes each into its own padded rectangle (the gutter ring included), then dilates the rest.
 /// `done` is called once per chart baked (for progress).
 #[allow(clippy::too_many_arguments)]
 pub fn bake_atlas(
@@ -114,26 +117,42 @@ pub fn bake_atlas(
         covered: vec![false; w * h],
     };
     let mut filled = vec![false; w * h];
-    let fitted: Vec<FittedChart> = layout
+    // Every chart prepared, then every window of every chart fitted, in one parallel pass: a
+    // large chart's tiles spread over the threads like small charts do.
+    let prepared: Vec<Prepared> = layout
         .charts
         .par_iter()
         .map(|placed| {
             let chart = &charts[placed.chart];
-            let out = fit_chart(
-                scene,
-                chart,
-                &placed.frame(),
-                padding,
-                jitter,
-                what,
-                mipmaps,
-                tonemap,
-            );
-            done();
-            out
+            let frame = placed.frame();
+            Prepared::new(
+                scene, chart, &frame, padding, jitter, what, mipmaps, tonemap,
+            )
         })
         .collect();
-    for (placed, fit) in layout.charts.iter().zip(fitted) {
+    let windows: Vec<(usize, Window)> = prepared
+        .iter()
+        .enumerate()
+        .flat_map(|(i, p)| p.windows().into_iter().map(move |window| (i, window)))
+        .collect();
+    // Windows left per chart, so progress counts a chart when its last window is done.
+    let left: Vec<AtomicUsize> = prepared
+        .iter()
+        .map(|p| AtomicUsize::new(p.windows().len()))
+        .collect();
+    let fitted: Vec<(usize, FittedChart)> = windows
+        .into_par_iter()
+        .map(|(i, window)| {
+            let out = prepared[i].fit(window);
+            if left[i].fetch_sub(1, Ordering::Relaxed) == 1 {
+                done();
+            }
+            (i, out)
+        })
+        .collect();
+    drop(prepared);
+    for (i, fit) in fitted {
+        let placed = &layout.charts[i];
         let (x0, y0) = (placed.placement.x as usize, placed.placement.y as usize);
         for y in 0..fit.height {
             for x in 0..fit.width {
@@ -141,10 +160,11 @@ pub fn bake_atlas(
                 if !fit.filled[k] {
                     continue;
                 }
+                let (px, py) = (fit.x + x, fit.y + y);
                 let (column, row) = if placed.placement.rotated {
-                    (x0 + y, y0 + x)
+                    (x0 + py, y0 + px)
                 } else {
-                    (x0 + x, y0 + y)
+                    (x0 + px, y0 + py)
                 };
                 let i = row * w + column;
                 image.linear[i] = fit.values[k];
@@ -216,22 +236,29 @@ pub fn dilate(image: &mut AtlasImage, mut filled: Vec<bool>) {
 /// The atlas as its PNG holds it: the tone map's display values, 8-bit sRGB, rounded. The
 /// error measurement reads the same image, so it sees what a viewer sees.
 pub fn display_rgb8(image: &AtlasImage, tonemap: &ToneMap) -> image::RgbImage {
-    image::RgbImage::from_fn(image.width, image.height, |x, y| {
-        let d = tonemap.display(image.linear[(y * image.width + x) as usize]);
-        image::Rgb(d.to_array().map(|c| c.round().clamp(0.0, 255.0) as u8))
-    })
+    rgb8(image, |v| tonemap.display(v))
 }
 
 /// The atlas as an 8-bit linear lightmap: texel value t ∈ [0, 1] means `t × scale` in the
 /// quantity's units (no sRGB curve; README "Lightmap convention").
 pub fn linear_rgb8(image: &AtlasImage, scale: f32) -> image::RgbImage {
-    image::RgbImage::from_fn(image.width, image.height, |x, y| {
-        let v = image.linear[(y * image.width + x) as usize] / scale;
-        image::Rgb(
-            v.to_array()
-                .map(|c| (c * 255.0).round().clamp(0.0, 255.0) as u8),
-        )
-    })
+    rgb8(image, |v| v / scale * 255.0)
+}
+
+/// An 8-bit image of `f` (0–255 per channel) at every texel, rows in parallel.
+fn rgb8(image: &AtlasImage, f: impl Fn(Vec3) -> Vec3 + Sync) -> image::RgbImage {
+    let w = image.width as usize;
+    let mut bytes = vec![0u8; 3 * image.linear.len()];
+    bytes
+        .par_chunks_mut(3 * w.max(1))
+        .zip(image.linear.par_chunks(w.max(1)))
+        .for_each(|(out, row)| {
+            for (px, &v) in out.chunks_exact_mut(3).zip(row) {
+                let c = f(v).to_array().map(|c| c.round().clamp(0.0, 255.0) as u8);
+                px.copy_from_slice(&c);
+            }
+        });
+    image::RgbImage::from_raw(image.width, image.height, bytes).expect("3 bytes per texel")
 }
 
 /// Writes the linear quantity as an OpenEXR file of f32 RGB (atomically).
