@@ -21,11 +21,11 @@
 use glam::{DVec2, Vec3};
 
 use crate::charts::{self, Chart};
-use crate::frame::TexelFrame;
+use crate::frame::{TexelFrame, Window};
 use crate::scene::Scene;
 use crate::search;
-use crate::shading::{quantity, Quantity};
-use crate::tonemap::ToneMap;
+use crate::shading::{texture_lookup, Quantity, Surface};
+use crate::tonemap::{Tabulated, ToneMap};
 
 /// Default of [`TextureSettings::texel_m`].
 pub const DEFAULT_TEXEL_M: f64 = 0.01;
@@ -185,8 +185,13 @@ pub fn render_linear(
     let scale = 1.0 / frame.texel;
     for (&t, corners) in chart.triangles.iter().zip(charts::projected(scene, chart)) {
         let p = corners.map(|c| (c - chart.rect.min) * scale);
-        rasterise(&p, w, h, &offsets, |texel, b| {
-            sum[texel] += quantity(scene, t, b, what);
+        let surface = Surface::of(scene, t);
+        let textures = &scene.textures;
+        rasterise(&p, Window::all(w, h), &offsets, |x, y, _, b| {
+            let texel = y * w + x;
+            sum[texel] += surface.quantity_with(b, what, |id, uv| {
+                texture_lookup(&textures[id.0 as usize], uv)
+            });
             count[texel] += 1;
         });
     }
@@ -207,10 +212,11 @@ pub fn render(
     settings: &TextureSettings,
 ) -> ChartTexture {
     let (mean, covered) = render_linear(scene, chart, frame, settings.jitter, settings.quantity);
+    let display = Tabulated::new(tonemap);
     let texels = mean
         .iter()
         .zip(&covered)
-        .map(|(m, &c)| if c { tonemap.display(*m) } else { Vec3::ZERO })
+        .map(|(m, &c)| if c { display.display(*m) } else { Vec3::ZERO })
         .collect();
     ChartTexture {
         width: frame.width,
@@ -220,36 +226,67 @@ pub fn render(
     }
 }
 
-/// Calls `hit(texel index, barycentrics)` for every sample (texel corner + offset, in texel
-/// units) inside the triangle `p`. Samples on an edge count as inside (both neighbours then
-/// average the same continuous value there).
+/// Calls `hit(column, row, offset index, barycentrics)` for every sample (texel corner + offset,
+/// in texel units) of the texels of `window` inside the triangle `p`, edges inclusive (both
+/// neighbours of an edge then see the same continuous value there). Row by row over each
+/// offset's span of columns, with the edge functions stepped: no division per sample, and no
+/// sample outside the triangle's span is tested.
 pub fn rasterise(
     p: &[DVec2; 3],
-    w: usize,
-    h: usize,
+    window: Window,
     offsets: &[DVec2],
-    mut hit: impl FnMut(usize, Vec3),
+    mut hit: impl FnMut(usize, usize, usize, Vec3),
 ) {
     let area = (p[1] - p[0]).perp_dot(p[2] - p[0]);
     if area == 0.0 {
         return;
     }
+    // Edge functions relative to p₀ (small numbers): e(s) = c + g · (s − p₀), e₀ and e₁ the
+    // barycentric weights of vertices 0 and 1 times the area.
+    let q = [DVec2::ZERO, p[1] - p[0], p[2] - p[0]];
+    let edge = |a: DVec2, b: DVec2| (a.perp_dot(b), DVec2::new(a.y - b.y, b.x - a.x));
+    let edges = [edge(q[1], q[2]), edge(q[2], q[0]), edge(q[0], q[1])];
+    let (sign, inverse) = (area.signum(), 1.0 / area);
+    let eps = -1e-9 * area.abs();
     let lo = p[0].min(p[1]).min(p[2]);
     let hi = p[0].max(p[1]).max(p[2]);
-    let x0 = (lo.x.floor().max(0.0)) as usize;
-    let y0 = (lo.y.floor().max(0.0)) as usize;
-    let x1 = (hi.x.ceil() as usize).min(w);
-    let y1 = (hi.y.ceil() as usize).min(h);
-    let eps = -1e-9 * area.abs();
+    let (x0, y0) = (
+        (lo.x.floor().max(0.0) as usize).max(window.x0),
+        (lo.y.floor().max(0.0) as usize).max(window.y0),
+    );
+    let (x1, y1) = (
+        (hi.x.ceil() as usize).min(window.x1),
+        (hi.y.ceil() as usize).min(window.y1),
+    );
     for y in y0..y1 {
-        for x in x0..x1 {
-            for o in offsets {
-                let s = DVec2::new(x as f64 + o.x, y as f64 + o.y);
-                let b0 = (p[1] - s).perp_dot(p[2] - s) / area;
-                let b1 = (p[2] - s).perp_dot(p[0] - s) / area;
-                let b2 = 1.0 - b0 - b1;
-                if b0 * area.abs() >= eps && b1 * area.abs() >= eps && b2 * area.abs() >= eps {
-                    hit(y * w + x, Vec3::new(b0 as f32, b1 as f32, b2 as f32));
+        for (k, o) in offsets.iter().enumerate() {
+            let sy = y as f64 + o.y - p[0].y;
+            // The span of sample columns every edge admits, widened by a texel against rounding.
+            let (mut from, mut to) = (x0 as f64, x1 as f64 - 1.0);
+            for (c, g) in &edges {
+                let (slope, rest) = (sign * g.x, sign * (c + g.y * sy));
+                if slope > 0.0 {
+                    from = from.max(((eps - rest) / slope + p[0].x - o.x).floor() - 1.0);
+                } else if slope < 0.0 {
+                    to = to.min(((eps - rest) / slope + p[0].x - o.x).ceil() + 1.0);
+                } else if rest < eps {
+                    to = -1.0;
+                }
+            }
+            if to < from {
+                continue;
+            }
+            for x in from.max(x0 as f64) as usize..=(to.min(x1 as f64 - 1.0) as usize) {
+                let sx = x as f64 + o.x - p[0].x;
+                let e = edges.map(|(c, g)| c + g.x * sx + g.y * sy);
+                if e.iter().all(|e| sign * e >= eps) {
+                    let (b0, b1) = (e[0] * inverse, e[1] * inverse);
+                    hit(
+                        x,
+                        y,
+                        k,
+                        Vec3::new(b0 as f32, b1 as f32, (1.0 - b0 - b1) as f32),
+                    );
                 }
             }
         }
@@ -394,6 +431,93 @@ mod tests {
         assert_eq!(ys, vec![0.125, 0.375, 0.625, 0.875]);
     }
 
+    /// The reference for [`rasterise`]: calls `hit(texel index, barycentrics)` for every sample (texel corner + offset, in texel
+    /// units) inside the triangle `p`. Samples on an edge count as inside (both neighbours then
+    /// average the same continuous value there).
+    fn every_sample(
+        p: &[DVec2; 3],
+        w: usize,
+        h: usize,
+        offsets: &[DVec2],
+        mut hit: impl FnMut(usize, Vec3),
+    ) {
+        let area = (p[1] - p[0]).perp_dot(p[2] - p[0]);
+        if area == 0.0 {
+            return;
+        }
+        let lo = p[0].min(p[1]).min(p[2]);
+        let hi = p[0].max(p[1]).max(p[2]);
+        let x0 = (lo.x.floor().max(0.0)) as usize;
+        let y0 = (lo.y.floor().max(0.0)) as usize;
+        let x1 = (hi.x.ceil() as usize).min(w);
+        let y1 = (hi.y.ceil() as usize).min(h);
+        let eps = -1e-9 * area.abs();
+        for y in y0..y1 {
+            for x in x0..x1 {
+                for o in offsets {
+                    let s = DVec2::new(x as f64 + o.x, y as f64 + o.y);
+                    let b0 = (p[1] - s).perp_dot(p[2] - s) / area;
+                    let b1 = (p[2] - s).perp_dot(p[0] - s) / area;
+                    let b2 = 1.0 - b0 - b1;
+                    if b0 * area.abs() >= eps && b1 * area.abs() >= eps && b2 * area.abs() >= eps {
+                        hit(y * w + x, Vec3::new(b0 as f32, b1 as f32, b2 as f32));
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn rasterise_finds_the_samples_barycentrics_find() {
+        // Triangles of all orientations and sizes, some reaching past the texture: the same
+        // samples as a barycentric test of every sample of the bounding box (told apart by
+        // texel and by the position their barycentrics give), with the same barycentrics.
+        let offsets = sample_offsets(4);
+        let mut seed = 7u64;
+        let mut unit = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut total = 0;
+        for case in 0..200 {
+            let scale = [0.3, 3.0, 40.0][case % 3];
+            let mut point = || DVec2::new(unit() * 30.0 - 5.0, unit() * 30.0 - 5.0);
+            let a = point();
+            let p = [
+                a,
+                a + (point() - a) * scale / 30.0,
+                a + (point() - a) * scale / 30.0,
+            ];
+            // (texel, position in 1/1000 texel, barycentrics)
+            let key = |texel: usize, b: Vec3| {
+                let s = p[0] * b.x as f64 + p[1] * b.y as f64 + p[2] * b.z as f64;
+                (
+                    texel,
+                    (s.x * 1000.0).round() as i64,
+                    (s.y * 1000.0).round() as i64,
+                )
+            };
+            let (mut want, mut got) = (Vec::new(), Vec::new());
+            every_sample(&p, 20, 20, &offsets, |texel, b| {
+                want.push((key(texel, b), b))
+            });
+            rasterise(&p, Window::all(20, 20), &offsets, |x, y, _, b| {
+                got.push((key(y * 20 + x, b), b))
+            });
+            want.sort_by_key(|s| s.0);
+            got.sort_by_key(|s| s.0);
+            assert_eq!(want.len(), got.len(), "case {case}: {p:?}");
+            total += want.len();
+            for (a, b) in want.iter().zip(&got) {
+                assert_eq!(a.0, b.0);
+                assert!((a.1 - b.1).abs().max_element() < 1e-5, "{a:?} {b:?}");
+            }
+        }
+        assert!(total > 10_000, "{total}");
+    }
+
     #[test]
     fn rasterise_covers_a_half_square_by_half() {
         // The triangle (0,0) (4,0) (0,4) covers half of a 4×4 texel square.
@@ -401,7 +525,7 @@ mod tests {
         let offsets = sample_offsets(16);
         let mut hits = 0;
         let mut max_b = 0.0f32;
-        rasterise(&p, 4, 4, &offsets, |_, b| {
+        rasterise(&p, Window::all(4, 4), &offsets, |_, _, _, b| {
             hits += 1;
             assert!((b.x + b.y + b.z - 1.0).abs() < 1e-6);
             max_b = max_b.max(b.y);

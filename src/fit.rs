@@ -34,16 +34,16 @@
 
 use glam::{DVec2, Vec3};
 
-use crate::chart_texture::sample_offsets;
+use crate::chart_texture::{rasterise, sample_offsets};
 use crate::charts::{self, Chart};
-use crate::frame::TexelFrame;
+use crate::frame::{TexelFrame, Window};
 use crate::mipmap::Mipmaps;
 use crate::scene::Scene;
 use crate::shading::{Quantity, Surface};
-use crate::tonemap::ToneMap;
+use crate::tonemap::{Tabulated, ToneMap};
 
 mod least_squares;
-use least_squares::{Display, Grid, Samples};
+use least_squares::{Grid, Samples};
 
 /// A window of a chart's padded rectangle fitted (see the module's pixel contract): the whole
 /// rectangle, or one tile of a large chart.
@@ -61,35 +61,6 @@ pub struct FittedChart {
     pub covered: Vec<bool>,
     /// The texel holds a value.
     pub filled: Vec<bool>,
-}
-
-/// Texels of a padded rectangle, `[x0, x1) × [y0, y1)`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Window {
-    pub x0: usize,
-    pub y0: usize,
-    pub x1: usize,
-    pub y1: usize,
-}
-
-impl Window {
-    fn width(&self) -> usize {
-        self.x1 - self.x0
-    }
-
-    fn height(&self) -> usize {
-        self.y1 - self.y0
-    }
-
-    /// The window grown by `margin` texels per side, within `w × h`.
-    fn grown(&self, margin: usize, w: usize, h: usize) -> Window {
-        Window {
-            x0: self.x0.saturating_sub(margin),
-            y0: self.y0.saturating_sub(margin),
-            x1: (self.x1 + margin).min(w),
-            y1: (self.y1 + margin).min(h),
-        }
-    }
 }
 
 /// Side of the tiles a large chart is fitted in, texels: small enough that an atlas's work
@@ -177,12 +148,7 @@ impl<'a> Prepared<'a> {
     pub fn windows(&self) -> Vec<Window> {
         let (w, h) = (self.width, self.height);
         if w * h <= TILE * TILE {
-            return vec![Window {
-                x0: 0,
-                y0: 0,
-                x1: w,
-                y1: h,
-            }];
+            return vec![Window::all(w, h)];
         }
         (0..h.div_ceil(TILE))
             .flat_map(|j| {
@@ -198,12 +164,7 @@ impl<'a> Prepared<'a> {
 
     /// Fits the texels of `window`, from the samples of the window and a margin around it.
     pub fn fit(&self, window: Window) -> FittedChart {
-        let whole = Window {
-            x0: 0,
-            y0: 0,
-            x1: self.width,
-            y1: self.height,
-        };
+        let whole = Window::all(self.width, self.height);
         let area = if window == whole {
             whole
         } else {
@@ -249,13 +210,13 @@ impl<'a> Prepared<'a> {
         let mut mask = vec![0u8; w * h * words];
         let grid = Grid { w, h };
         let taps = least_squares::taps(&offsets);
-        let display = Display::new(self.tonemap);
+        let display = Tabulated::new(self.tonemap);
         let mut rhs = vec![Vec3::ZERO; grid.cells()];
         for (i, p) in corners.iter().enumerate() {
             if !overlaps(p, 0.0) {
                 continue;
             }
-            inside_samples(p, area, &offsets, |x, y, k, b| {
+            rasterise(p, area, &offsets, |x, y, k, b| {
                 let texel = local(x, y);
                 let (word, bit) = (texel * words + k / 8, 1u8 << (k % 8));
                 if mask[word] & bit == 0 {
@@ -423,79 +384,7 @@ pub fn fit_chart(
     let prepared = Prepared::new(
         scene, chart, resolution, padding, jitter, what, mipmaps, tonemap,
     );
-    let whole = Window {
-        x0: 0,
-        y0: 0,
-        x1: prepared.width,
-        y1: prepared.height,
-    };
-    prepared.fit(whole)
-}
-
-/// Calls `hit(column, row, offset index, barycentrics)` for every sample (texel corner + offset,
-/// in texel units) of the texels of `window` inside the triangle `p`: the samples
-/// [`rasterise`] finds (edges inclusive), but row by row over each offset's span with the edge
-/// functions stepped, without a division per sample.
-fn inside_samples(
-    p: &[DVec2; 3],
-    window: Window,
-    offsets: &[DVec2],
-    mut hit: impl FnMut(usize, usize, usize, Vec3),
-) {
-    let area = (p[1] - p[0]).perp_dot(p[2] - p[0]);
-    if area == 0.0 {
-        return;
-    }
-    // Edge functions relative to p₀ (small numbers): e(s) = c + g · (s − p₀), e₀ and e₁ the
-    // barycentric weights of vertices 0 and 1 times the area.
-    let q = [DVec2::ZERO, p[1] - p[0], p[2] - p[0]];
-    let edge = |a: DVec2, b: DVec2| (a.perp_dot(b), DVec2::new(a.y - b.y, b.x - a.x));
-    let edges = [edge(q[1], q[2]), edge(q[2], q[0]), edge(q[0], q[1])];
-    let (sign, inverse) = (area.signum(), 1.0 / area);
-    let eps = -1e-9 * area.abs();
-    let lo = p[0].min(p[1]).min(p[2]);
-    let hi = p[0].max(p[1]).max(p[2]);
-    let (x0, y0) = (
-        (lo.x.floor().max(0.0) as usize).max(window.x0),
-        (lo.y.floor().max(0.0) as usize).max(window.y0),
-    );
-    let (x1, y1) = (
-        (hi.x.ceil() as usize).min(window.x1),
-        (hi.y.ceil() as usize).min(window.y1),
-    );
-    for y in y0..y1 {
-        for (k, o) in offsets.iter().enumerate() {
-            let sy = y as f64 + o.y - p[0].y;
-            // The span of sample columns every edge admits, widened by a texel against rounding.
-            let (mut from, mut to) = (x0 as f64, x1 as f64 - 1.0);
-            for (c, g) in &edges {
-                let (slope, rest) = (sign * g.x, sign * (c + g.y * sy));
-                if slope > 0.0 {
-                    from = from.max(((eps - rest) / slope + p[0].x - o.x).floor() - 1.0);
-                } else if slope < 0.0 {
-                    to = to.min(((eps - rest) / slope + p[0].x - o.x).ceil() + 1.0);
-                } else if rest < eps {
-                    to = -1.0;
-                }
-            }
-            if to < from {
-                continue;
-            }
-            for x in from.max(x0 as f64) as usize..=(to.min(x1 as f64 - 1.0) as usize) {
-                let sx = x as f64 + o.x - p[0].x;
-                let e = edges.map(|(c, g)| c + g.x * sx + g.y * sy);
-                if e.iter().all(|e| sign * e >= eps) {
-                    let (b0, b1) = (e[0] * inverse, e[1] * inverse);
-                    hit(
-                        x,
-                        y,
-                        k,
-                        Vec3::new(b0 as f32, b1 as f32, (1.0 - b0 - b1) as f32),
-                    );
-                }
-            }
-        }
-    }
+    prepared.fit(Window::all(prepared.width, prepared.height))
 }
 
 /// Level of detail of a triangle's base colour footprint per sample, for an untextured material
@@ -655,63 +544,6 @@ mod tests {
         // 0.4, 0.45, … along x, up to 20 % off the mean; prefiltered: none.
         assert!(worst(&Mipmaps::none()) > 0.19);
         assert!(worst(&Mipmaps::new(&scene)) < 1e-5);
-    }
-
-    #[test]
-    fn inside_samples_are_rasterises_samples() {
-        // Triangles of all orientations and sizes, some reaching past the texture: the same
-        // samples as chart_texture::rasterise (told apart by texel and by the position their
-        // barycentrics give), with the same barycentrics.
-        let offsets = sample_offsets(4);
-        let mut seed = 7u64;
-        let mut unit = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let mut total = 0;
-        for case in 0..200 {
-            let scale = [0.3, 3.0, 40.0][case % 3];
-            let mut point = || DVec2::new(unit() * 30.0 - 5.0, unit() * 30.0 - 5.0);
-            let a = point();
-            let p = [
-                a,
-                a + (point() - a) * scale / 30.0,
-                a + (point() - a) * scale / 30.0,
-            ];
-            // (texel, position in 1/1000 texel, barycentrics)
-            let key = |texel: usize, b: Vec3| {
-                let s = p[0] * b.x as f64 + p[1] * b.y as f64 + p[2] * b.z as f64;
-                (
-                    texel,
-                    (s.x * 1000.0).round() as i64,
-                    (s.y * 1000.0).round() as i64,
-                )
-            };
-            let (mut want, mut got) = (Vec::new(), Vec::new());
-            crate::chart_texture::rasterise(&p, 20, 20, &offsets, |texel, b| {
-                want.push((key(texel, b), b))
-            });
-            let area = Window {
-                x0: 0,
-                y0: 0,
-                x1: 20,
-                y1: 20,
-            };
-            inside_samples(&p, area, &offsets, |x, y, _, b| {
-                got.push((key(y * 20 + x, b), b))
-            });
-            want.sort_by_key(|s| s.0);
-            got.sort_by_key(|s| s.0);
-            assert_eq!(want.len(), got.len(), "case {case}: {p:?}");
-            total += want.len();
-            for (a, b) in want.iter().zip(&got) {
-                assert_eq!(a.0, b.0);
-                assert!((a.1 - b.1).abs().max_element() < 1e-5, "{a:?} {b:?}");
-            }
-        }
-        assert!(total > 10_000, "{total}");
     }
 
     #[test]

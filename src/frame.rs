@@ -13,6 +13,45 @@ use glam::DVec2;
 
 use crate::charts::Chart;
 
+/// A rectangle of texels, `[x0, x1) × [y0, y1)`: the part of a texture a pass works on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Window {
+    pub x0: usize,
+    pub y0: usize,
+    pub x1: usize,
+    pub y1: usize,
+}
+
+impl Window {
+    /// All of a `w × h` texture.
+    pub fn all(w: usize, h: usize) -> Window {
+        Window {
+            x0: 0,
+            y0: 0,
+            x1: w,
+            y1: h,
+        }
+    }
+
+    pub fn width(&self) -> usize {
+        self.x1 - self.x0
+    }
+
+    pub fn height(&self) -> usize {
+        self.y1 - self.y0
+    }
+
+    /// The window grown by `margin` texels per side, within `w × h`.
+    pub fn grown(&self, margin: usize, w: usize, h: usize) -> Window {
+        Window {
+            x0: self.x0.saturating_sub(margin),
+            y0: self.y0.saturating_sub(margin),
+            x1: (self.x1 + margin).min(w),
+            y1: (self.y1 + margin).min(h),
+        }
+    }
+}
+
 /// A chart's texture resolution: texel size per plane axis and the texture's size.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TexelFrame {

@@ -30,7 +30,8 @@ use rayon::prelude::*;
 use crate::charts::Chart;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use crate::fit::{FittedChart, Prepared, Window};
+use crate::fit::{FittedChart, Prepared};
+use crate::frame::Window;
 use crate::layout::{AtlasLayout, Placed};
 use crate::mipmap::Mipmaps;
 use crate::scene::Scene;

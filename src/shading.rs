@@ -54,7 +54,7 @@ pub fn linear_to_srgb(c: f32) -> f32 {
 /// `c.floor()` without the library call x86-64's baseline makes of it (no rounding
 /// instruction before SSE4.1): the same value for every `c` (−0 may come out as +0), and 0 for
 /// NaN, which `as i64` makes of NaN anyway. Texture lookups spent a third of their time there.
-#[inline]
+#[inline(always)]
 fn floor(c: f32) -> f32 {
     if c.abs() >= 8_388_608.0 {
         return c; // 2²³ and beyond: already an integer (or infinite)
@@ -68,13 +68,13 @@ fn floor(c: f32) -> f32 {
 }
 
 /// The texel index a coordinate (in texels) falls in, under a wrap mode.
-#[inline]
+#[inline(always)]
 pub fn wrap(coordinate: f32, size: u32, mode: Wrap) -> u32 {
     wrap_index(floor(coordinate) as i64, size, mode)
 }
 
 /// Texel index `i` under a wrap mode.
-#[inline]
+#[inline(always)]
 fn wrap_index(i: i64, size: u32, mode: Wrap) -> u32 {
     let n = size as i64;
     // rem_euclid without the division where it is not needed (a power-of-two period is a mask).
@@ -103,8 +103,9 @@ fn wrap_index(i: i64, size: u32, mode: Wrap) -> u32 {
 }
 
 /// One axis of a bilinear lookup at texel coordinate `c` (texel centres at whole numbers, i.e.
-/// `uv · size − 0.5`): the two texels it reads and the weight of the second.
-#[inline]
+/// `uv · size − 0.5`): the two texels it reads and the weight of the second. Inlined: it is
+/// the inner loop of every texture lookup (a tenth of a bake's time as a call).
+#[inline(always)]
 pub fn bilinear_axis(c: f32, size: u32, mode: Wrap) -> ([u32; 2], f32) {
     let c0 = floor(c);
     // wrap(c) is wrap_index(floor(c)); c + 1 is floored on its own, as f32 rounding has it.

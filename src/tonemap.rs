@@ -3,6 +3,8 @@
 //! Statistics are taken "over surface area": at [`STATISTIC_SAMPLES`] area-uniform points of the
 //! surface (fixed seed), where the quantity is computed exactly (see [`crate::shading`]).
 
+use std::sync::OnceLock;
+
 use glam::Vec3;
 
 use crate::scene::Scene;
@@ -155,6 +157,64 @@ fn percentile(values: &[f32], fraction: f64) -> f32 {
     k.map_or(1.0, |k| sorted[k])
 }
 
+/// The tone map's display values through tables (stages 2 and 5 evaluate hundreds of millions): sRGB encoding and
+/// decoding by linear interpolation in 4096 steps, within 0.005 display levels of the exact
+/// curve.
+pub struct Tabulated<'a> {
+    tonemap: &'a ToneMap,
+    encode: &'static Table,
+    decode: &'static Table,
+    /// Table steps per unit of the quantity, for the linear operator.
+    linear_scale: Option<f32>,
+}
+
+const TABLE_STEPS: usize = 4096;
+
+type Table = [f32; TABLE_STEPS + 1];
+
+fn table(f: fn(f32) -> f32) -> Box<Table> {
+    Box::new(std::array::from_fn(|i| f(i as f32 / TABLE_STEPS as f32)))
+}
+
+/// The table at `t` steps, clamped to the table.
+#[inline]
+fn interpolate(table: &Table, t: f32) -> f32 {
+    let t = t.clamp(0.0, TABLE_STEPS as f32);
+    let i = (t as i32).min(TABLE_STEPS as i32 - 1) as usize;
+    table[i] + (table[i + 1] - table[i]) * (t - i as f32)
+}
+
+impl Tabulated<'_> {
+    pub fn new(tonemap: &ToneMap) -> Tabulated<'_> {
+        static ENCODE: OnceLock<Box<Table>> = OnceLock::new();
+        static DECODE: OnceLock<Box<Table>> = OnceLock::new();
+        Tabulated {
+            tonemap,
+            encode: ENCODE.get_or_init(|| table(linear_to_srgb)),
+            decode: DECODE.get_or_init(|| table(srgb_to_linear)),
+            linear_scale: (tonemap.operator == Operator::Linear)
+                .then(|| TABLE_STEPS as f32 / tonemap.white),
+        }
+    }
+
+    /// [`ToneMap::display`], tabulated.
+    #[inline]
+    pub fn display(&self, q: Vec3) -> Vec3 {
+        let steps = match self.linear_scale {
+            Some(scale) => q * scale,
+            None => self.tonemap.tone(q) * TABLE_STEPS as f32,
+        };
+        steps.map(|t| interpolate(self.encode, t)) * 255.0
+    }
+
+    /// [`ToneMap::linear_of`], tabulated.
+    pub fn linear_of(&self, display: Vec3) -> Vec3 {
+        let steps = display * (TABLE_STEPS as f32 / 255.0);
+        self.tonemap
+            .untone(steps.map(|t| interpolate(self.decode, t)))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -231,5 +291,26 @@ mod tests {
         assert_eq!(percentile(&v, 0.1), 1.0);
         assert_eq!(percentile(&v, 0.2), 2.0);
         assert_eq!(percentile(&v, 0.99), 3.0);
+    }
+
+    #[test]
+    fn tabulated_display_is_within_a_hundredth_of_a_level() {
+        let tonemap = ToneMap {
+            operator: Operator::Linear,
+            quantity: crate::shading::Quantity::Illuminance,
+            white: 1000.0,
+            log_average: None,
+        };
+        let display = Tabulated::new(&tonemap);
+        for q in [0.0, 0.5, 3.0, 3.2, 10.0, 99.0, 500.0, 999.0, 1000.0, 1500.0] {
+            let q = Vec3::splat(q);
+            let d = (display.display(q) - tonemap.display(q))
+                .abs()
+                .max_element();
+            assert!(d < 0.01, "{q}: {d}");
+            let back = display.linear_of(tonemap.display(q));
+            let exact = tonemap.linear_of(tonemap.display(q));
+            assert!((back - exact).abs().max_element() <= 1e-4 * exact.x.max(1.0));
+        }
     }
 }

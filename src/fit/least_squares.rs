@@ -20,12 +20,9 @@
 //! same sample pattern) and a stencil per texel only near its border, so memory and time follow
 //! the texel count with a small constant.
 
-use std::sync::OnceLock;
-
 use glam::{DVec2, DVec3, Vec3};
 
-use crate::shading::{linear_to_srgb, srgb_to_linear};
-use crate::tonemap::{Operator, ToneMap};
+use crate::tonemap::Tabulated;
 
 /// Weight of the pull towards the box-filtered values, relative to one sample's squared weights
 /// (a fully covered texel's diagonal is about 1.1 at 4 samples). Between 0.02 and 0.3 the error
@@ -75,64 +72,6 @@ pub fn taps(offsets: &[DVec2]) -> Vec<Taps> {
             }
         })
         .collect()
-}
-
-/// The tone map's display values through tables (the fit evaluates millions): sRGB encoding and
-/// decoding by linear interpolation in 4096 steps, within 0.005 display levels of the exact
-/// curve.
-pub struct Display<'a> {
-    tonemap: &'a ToneMap,
-    encode: &'static Table,
-    decode: &'static Table,
-    /// Table steps per unit of the quantity, for the linear operator.
-    linear_scale: Option<f32>,
-}
-
-const TABLE_STEPS: usize = 4096;
-
-type Table = [f32; TABLE_STEPS + 1];
-
-fn table(f: fn(f32) -> f32) -> Box<Table> {
-    Box::new(std::array::from_fn(|i| f(i as f32 / TABLE_STEPS as f32)))
-}
-
-/// The table at `t` steps, clamped to the table.
-#[inline]
-fn interpolate(table: &Table, t: f32) -> f32 {
-    let t = t.clamp(0.0, TABLE_STEPS as f32);
-    let i = (t as i32).min(TABLE_STEPS as i32 - 1) as usize;
-    table[i] + (table[i + 1] - table[i]) * (t - i as f32)
-}
-
-impl Display<'_> {
-    pub fn new(tonemap: &ToneMap) -> Display<'_> {
-        static ENCODE: OnceLock<Box<Table>> = OnceLock::new();
-        static DECODE: OnceLock<Box<Table>> = OnceLock::new();
-        Display {
-            tonemap,
-            encode: ENCODE.get_or_init(|| table(linear_to_srgb)),
-            decode: DECODE.get_or_init(|| table(srgb_to_linear)),
-            linear_scale: (tonemap.operator == Operator::Linear)
-                .then(|| TABLE_STEPS as f32 / tonemap.white),
-        }
-    }
-
-    /// [`ToneMap::display`], tabulated.
-    #[inline]
-    pub fn display(&self, q: Vec3) -> Vec3 {
-        let steps = match self.linear_scale {
-            Some(scale) => q * scale,
-            None => self.tonemap.tone(q) * TABLE_STEPS as f32,
-        };
-        steps.map(|t| interpolate(self.encode, t)) * 255.0
-    }
-
-    /// [`ToneMap::linear_of`], tabulated.
-    pub fn linear_of(&self, display: Vec3) -> Vec3 {
-        let steps = display * (TABLE_STEPS as f32 / 255.0);
-        self.tonemap
-            .untone(steps.map(|t| interpolate(self.decode, t)))
-    }
 }
 
 /// The chart's padded rectangle grown by one texel of zeros, so every stencil tap has an index.
@@ -363,7 +302,7 @@ pub fn solve(grid: &Grid, samples: &Samples, filled: &[bool], x: &mut [Vec3], rh
 
 /// The solved display value back to the quantity: the box value where the solver did not move
 /// it (beyond noise), else the tabulated inverse of the display, clamped to displayable values.
-pub fn to_linear(display: &Display, box_linear: Vec3, x0: Vec3, x: Vec3) -> Vec3 {
+pub fn to_linear(display: &Tabulated, box_linear: Vec3, x0: Vec3, x: Vec3) -> Vec3 {
     if (x - x0).abs().max_element() < NOISE_LEVELS {
         box_linear
     } else {
@@ -402,26 +341,5 @@ mod tests {
         // A border texel's own row sees fewer samples (those whose taps leave the rectangle).
         let corner = stencils.row(grid.cell(0, 0));
         assert!(corner.iter().sum::<f32>() < sum);
-    }
-
-    #[test]
-    fn tabulated_display_is_within_a_hundredth_of_a_level() {
-        let tonemap = ToneMap {
-            operator: crate::tonemap::Operator::Linear,
-            quantity: crate::shading::Quantity::Illuminance,
-            white: 1000.0,
-            log_average: None,
-        };
-        let display = Display::new(&tonemap);
-        for q in [0.0, 0.5, 3.0, 3.2, 10.0, 99.0, 500.0, 999.0, 1000.0, 1500.0] {
-            let q = Vec3::splat(q);
-            let d = (display.display(q) - tonemap.display(q))
-                .abs()
-                .max_element();
-            assert!(d < 0.01, "{q}: {d}");
-            let back = display.linear_of(tonemap.display(q));
-            let exact = tonemap.linear_of(tonemap.display(q));
-            assert!((back - exact).abs().max_element() <= 1e-4 * exact.x.max(1.0));
-        }
     }
 }
