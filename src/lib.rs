@@ -202,8 +202,8 @@ pub fn bake(
         shading::Quantity::Illuminance => mipmap::Mipmaps::none(),
     };
     let mut useful = Vec::with_capacity(layout.atlases.len());
-    let bake_one = |i: usize| {
-        let image = raster::bake_atlas(
+    let fit = |i: usize| {
+        let fitted = raster::fit_atlas(
             scene,
             &charts,
             &layout.atlases[i],
@@ -214,11 +214,12 @@ pub fn bake(
             &tonemap,
             &|| observer.baked_one(),
         );
-        let display = raster::display_rgb8(&image, &tonemap);
-        (i, image, display)
+        (i, fitted)
     };
-    let mut finish = |(i, image, display): (usize, raster::AtlasImage, image::RgbImage)| {
+    let mut finish = |(i, fitted): (usize, raster::FittedAtlas)| {
+        let image = raster::assemble(&layout.atlases[i], fitted);
         useful.push(image.useful());
+        let display = raster::display_rgb8(&image, &tonemap);
         let looking = Instant::now();
         meter.atlas(i as u32, &display);
         lookups += looking.elapsed();
@@ -229,15 +230,16 @@ pub fn bake(
         };
         sink(AtlasId(i as u32), &atlas)
     };
-    // A pipeline two atlases deep: atlas i is measured and handed to the sink (PNG encoding,
-    // one thread) while atlas i + 1 is fitted (all threads, the first joining when done). The
-    // fit of one atlas alone leaves a core idle behind its largest chart and its dilation.
+    // A pipeline two atlases deep: atlas i is assembled, measured and handed to the sink
+    // (mostly one thread: dilation, PNG encoding) while the charts of atlas i + 1 are fitted
+    // (all threads, the first joining when done). One atlas at a time would leave a core idle
+    // in every serial step.
     let mut pending = None;
     for i in 0..=layout.atlases.len() {
-        let next = || (i < layout.atlases.len()).then(|| bake_one(i));
-        let (finished, baked) = rayon::join(|| pending.take().map(&mut finish), next);
+        let next = || (i < layout.atlases.len()).then(|| fit(i));
+        let (finished, fitted) = rayon::join(|| pending.take().map(&mut finish), next);
         finished.transpose()?;
-        pending = baked;
+        pending = fitted;
     }
     let s = (start.elapsed() - lookups).as_secs_f64();
     record.time("bake", s);

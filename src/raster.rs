@@ -95,9 +95,7 @@ pub fn plane_of_atlas_uv(
     placed.frame().plane_of(chart, t)
 }
 
-/// Bakes one atlas: fits its charts in parallel at their final resolution ([`Prepared::fit`],
-/// large charts tile by tile) and writes each into its own padded rectangle (the gutter ring included), then dilates the rest.
-/// `done` is called once per chart baked (for progress).
+/// Bakes one atlas: [`fit_atlas`], then [`assemble`].
 #[allow(clippy::too_many_arguments)]
 pub fn bake_atlas(
     scene: &Scene,
@@ -110,14 +108,30 @@ pub fn bake_atlas(
     tonemap: &ToneMap,
     done: &(dyn Fn() + Sync),
 ) -> AtlasImage {
-    let (w, h) = (layout.width as usize, layout.height as usize);
-    let mut image = AtlasImage {
-        width: layout.width,
-        height: layout.height,
-        linear: vec![Vec3::ZERO; w * h],
-        covered: vec![false; w * h],
-    };
-    let mut filled = vec![false; w * h];
+    let fitted = fit_atlas(
+        scene, charts, layout, padding, jitter, what, mipmaps, tonemap, done,
+    );
+    assemble(layout, fitted)
+}
+
+/// An atlas's charts fitted, window by window, before they are written into its image: per
+/// window, the index of its chart in the layout.
+pub struct FittedAtlas(Vec<(usize, FittedChart)>);
+
+/// Fits an atlas's charts in parallel at their final resolution ([`Prepared::fit`], large
+/// charts tile by tile). `done` is called once per chart fitted (for progress).
+#[allow(clippy::too_many_arguments)]
+pub fn fit_atlas(
+    scene: &Scene,
+    charts: &[Chart],
+    layout: &AtlasLayout,
+    padding: u32,
+    jitter: u32,
+    what: Quantity,
+    mipmaps: &Mipmaps,
+    tonemap: &ToneMap,
+    done: &(dyn Fn() + Sync),
+) -> FittedAtlas {
     // Every chart prepared, then every window of every chart fitted, in one parallel pass: a
     // large chart's tiles spread over the threads like small charts do.
     let prepared: Vec<Prepared> = layout
@@ -141,18 +155,32 @@ pub fn bake_atlas(
         .iter()
         .map(|p| AtomicUsize::new(p.windows().len()))
         .collect();
-    let fitted: Vec<(usize, FittedChart)> = windows
-        .into_par_iter()
-        .map(|(i, window)| {
-            let out = prepared[i].fit(window);
-            if left[i].fetch_sub(1, Ordering::Relaxed) == 1 {
-                done();
-            }
-            (i, out)
-        })
-        .collect();
-    drop(prepared);
-    for (i, fit) in fitted {
+    FittedAtlas(
+        windows
+            .into_par_iter()
+            .map(|(i, window)| {
+                let out = prepared[i].fit(window);
+                if left[i].fetch_sub(1, Ordering::Relaxed) == 1 {
+                    done();
+                }
+                (i, out)
+            })
+            .collect(),
+    )
+}
+
+/// Writes each fitted chart into its own padded rectangle of the atlas (the gutter ring
+/// included), then dilates the rest.
+pub fn assemble(layout: &AtlasLayout, fitted: FittedAtlas) -> AtlasImage {
+    let (w, h) = (layout.width as usize, layout.height as usize);
+    let mut image = AtlasImage {
+        width: layout.width,
+        height: layout.height,
+        linear: vec![Vec3::ZERO; w * h],
+        covered: vec![false; w * h],
+    };
+    let mut filled = vec![false; w * h];
+    for (i, fit) in fitted.0 {
         let placed = &layout.charts[i];
         let (x0, y0) = (placed.placement.x as usize, placed.placement.y as usize);
         for y in 0..fit.height {
