@@ -78,11 +78,13 @@ pub fn wrap(coordinate: f32, size: u32, mode: Wrap) -> u32 {
 fn wrap_index(i: i64, size: u32, mode: Wrap) -> u32 {
     let n = size as i64;
     // rem_euclid without the division where it is not needed (a power-of-two period is a mask).
+    // The mask first: most textures have power-of-two sides, and a repeated texture's lookups
+    // mostly fall outside the first period, so a range test first would often be mispredicted.
     let modulo = |i: i64, m: i64| {
-        if (0..m).contains(&i) {
-            i
-        } else if m & (m - 1) == 0 {
+        if m & (m - 1) == 0 {
             i & (m - 1)
+        } else if (0..m).contains(&i) {
+            i
         } else {
             i.rem_euclid(m)
         }
@@ -108,9 +110,14 @@ fn wrap_index(i: i64, size: u32, mode: Wrap) -> u32 {
 #[inline(always)]
 pub fn bilinear_axis(c: f32, size: u32, mode: Wrap) -> ([u32; 2], f32) {
     let c0 = floor(c);
-    // wrap(c) is wrap_index(floor(c)); c + 1 is floored on its own, as f32 rounding has it.
+    // The second texel is the first's neighbour (not floor(c + 1), which f32 rounding may put
+    // two texels on for c just below an integer).
+    let i = c0 as i64;
     (
-        [wrap_index(c0 as i64, size, mode), wrap(c + 1.0, size, mode)],
+        [
+            wrap_index(i, size, mode),
+            wrap_index(i.saturating_add(1), size, mode),
+        ],
         c - c0,
     )
 }
