@@ -36,7 +36,7 @@ use crate::layout::{AtlasLayout, Placed};
 use crate::mipmap::Mipmaps;
 use crate::scene::Scene;
 use crate::shading::Quantity;
-use crate::tonemap::ToneMap;
+use crate::tonemap::{Tabulated, ToneMap};
 use crate::write::{atomic_write, WriteError};
 
 /// A baked atlas in linear units.
@@ -182,23 +182,24 @@ pub fn assemble(layout: &AtlasLayout, fitted: FittedAtlas) -> AtlasImage {
     let mut filled = vec![false; w * h];
     for (i, fit) in fitted.0 {
         let placed = &layout.charts[i];
+        // The atlas texel of the fit's texel (0, 0), and the atlas steps of one texel along
+        // the fit's rows and columns (transposed when the placement is rotated).
         let (x0, y0) = (placed.placement.x as usize, placed.placement.y as usize);
+        let (first, along, down) = if placed.placement.rotated {
+            ((y0 + fit.x) * w + x0 + fit.y, w, 1)
+        } else {
+            ((y0 + fit.y) * w + x0 + fit.x, 1, w)
+        };
         for y in 0..fit.height {
+            let row = y * fit.width;
             for x in 0..fit.width {
-                let k = y * fit.width + x;
-                if !fit.filled[k] {
-                    continue;
+                let k = row + x;
+                if fit.filled[k] {
+                    let i = first + y * down + x * along;
+                    image.linear[i] = fit.values[k];
+                    image.covered[i] = fit.covered[k];
+                    filled[i] = true;
                 }
-                let (px, py) = (fit.x + x, fit.y + y);
-                let (column, row) = if placed.placement.rotated {
-                    (x0 + py, y0 + px)
-                } else {
-                    (x0 + px, y0 + py)
-                };
-                let i = row * w + column;
-                image.linear[i] = fit.values[k];
-                image.covered[i] = fit.covered[k];
-                filled[i] = true;
             }
         }
     }
@@ -219,21 +220,27 @@ pub fn dilate(image: &mut AtlasImage, mut filled: Vec<bool>) {
             .filter(move |&(nx, ny)| (nx, ny) != (x, y) && nx >= 0 && ny >= 0 && nx < w && ny < h)
             .map(move |(nx, ny)| (ny * w + nx) as usize)
     };
-    // Only filled texels beside an empty one can start a ring (scanned without dividing).
+    // Only filled texels beside an empty one can start a ring: "an empty texel in the 3 × 3
+    // around" is a row pass then a column pass over the atlas (no per-texel neighbourhood).
     let (wu, hu) = (w as usize, h as usize);
+    let mut across = vec![false; wu * hu];
+    for (row, out) in filled.chunks_exact(wu).zip(across.chunks_exact_mut(wu)) {
+        for x in 0..wu {
+            let (a, b) = (x.saturating_sub(1), (x + 1).min(wu - 1));
+            out[x] = !(row[a] && row[x] && row[b]);
+        }
+    }
     let mut frontier = Vec::new();
     for y in 0..hu {
+        let (a, b) = (y.saturating_sub(1), (y + 1).min(hu - 1));
         for x in 0..wu {
-            let beside_empty = || {
-                (y.saturating_sub(1)..(y + 2).min(hu)).any(|ny| {
-                    (x.saturating_sub(1)..(x + 2).min(wu)).any(|nx| !filled[ny * wu + nx])
-                })
-            };
-            if filled[y * wu + x] && beside_empty() {
+            let beside_empty = across[a * wu + x] || across[y * wu + x] || across[b * wu + x];
+            if filled[y * wu + x] && beside_empty {
                 frontier.push(y * wu + x);
             }
         }
     }
+    drop(across);
     let mut queued = filled.clone();
     while !frontier.is_empty() {
         let mut ring = Vec::new();
@@ -263,9 +270,11 @@ pub fn dilate(image: &mut AtlasImage, mut filled: Vec<bool>) {
 }
 
 /// The atlas as its PNG holds it: the tone map's display values, 8-bit sRGB, rounded. The
-/// error measurement reads the same image, so it sees what a viewer sees.
+/// error measurement reads the same image, so it sees what a viewer sees. The values come from
+/// the tone map's tables, the same the fit solved in (within 0.005 levels of the exact curve).
 pub fn display_rgb8(image: &AtlasImage, tonemap: &ToneMap) -> image::RgbImage {
-    rgb8(image, |v| tonemap.display(v))
+    let display = Tabulated::new(tonemap);
+    rgb8(image, |v| display.display(v))
 }
 
 /// The atlas as an 8-bit linear lightmap: texel value t ∈ [0, 1] means `t × scale` in the
