@@ -43,6 +43,7 @@ pub mod write;
 pub mod xatlas_charts;
 
 use std::collections::BTreeMap;
+use std::sync::atomic::AtomicU64;
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
@@ -171,51 +172,67 @@ pub fn bake(
             .unwrap_or_default()
     ));
 
-    // The output mesh the VRML and unlit glTF writers write, simplified; the error is measured
-    // on it, so it must exist before the atlases are baked.
-    let padding = settings.atlas.padding;
-    let ((mesh, full), s) = record.stage("output_mesh", || {
-        let split = output::Split::DoubleSided;
-        let mut mesh = output::build(scene, &charts, &layout, padding, split);
-        let full = mesh.triangle_count();
-        let placing = (charts.as_slice(), &layout, padding);
-        simplify::simplify(&mut mesh, settings.simplify.max_error_m, Some(placing));
-        (mesh, full)
-    });
-    observer.stage(&format!(
-        "output mesh: {} triangles, simplified from {full} ({s:.2} s)",
-        mesh.triangle_count()
-    ));
-
     // Stage 5 - bake each atlas from the source data, one at a time; the error's lookups follow
     // each atlas (their time is the error's, not the bake's).
-    let start = Instant::now();
     let what = settings.texture.quantity;
-    let placing = (&layout, padding);
-    let mut meter = metrics::ErrorMeter::new(scene, &charts, &mesh, placing, &tonemap, what);
-    let placing = start.elapsed();
-    let mut lookups = Duration::ZERO;
-    let start = Instant::now();
-    observer.baking(layout.atlases.iter().map(|a| a.charts.len() as u64).sum());
+    let padding = settings.atlas.padding;
     let mipmaps = match what {
         shading::Quantity::Luminance => mipmap::Mipmaps::new(scene),
         shading::Quantity::Illuminance => mipmap::Mipmaps::none(),
     };
-    let mut useful = Vec::with_capacity(layout.atlases.len());
-    let fit = |i: usize| {
+    let fit = |i: usize, progress: &(dyn Fn() + Sync)| {
         let fitted = raster::fit_atlas(
             scene,
             &charts,
             &layout.atlases[i],
-            settings.atlas.padding,
+            padding,
             settings.texture.jitter,
             what,
             &mipmaps,
             &tonemap,
-            &|| observer.baked_one(),
+            progress,
         );
         (i, fitted)
     };
+    // The output mesh the VRML and unlit glTF writers write, simplified, and the error's probes
+    // on it: the error is measured on it, so it must exist before the first atlas is measured,
+    // but not before it is fitted. Both run while the first atlas is fitted (simplification is
+    // one thread's work).
+    let start = Instant::now();
+    let early = AtomicU64::new(0);
+    let (((mesh, full, mesh_s), meter, placing), first) = rayon::join(
+        || {
+            let ((mesh, full), s) = record.stage("output_mesh", || {
+                let split = output::Split::DoubleSided;
+                let mut mesh = output::build(scene, &charts, &layout, padding, split);
+                let full = mesh.triangle_count();
+                let placing = (charts.as_slice(), &layout, padding);
+                simplify::simplify(&mut mesh, settings.simplify.max_error_m, Some(placing));
+                (mesh, full)
+            });
+            let placing = Instant::now();
+            let placed = (&layout, padding);
+            let meter = metrics::ErrorMeter::new(scene, &charts, &mesh, placed, &tonemap, what);
+            ((mesh, full, s), meter, placing.elapsed())
+        },
+        || {
+            let count = || {
+                early.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            };
+            (!layout.atlases.is_empty()).then(|| fit(0, &count))
+        },
+    );
+    let mut meter = meter;
+    observer.stage(&format!(
+        "output mesh: {} triangles, simplified from {full} ({mesh_s:.2} s)",
+        mesh.triangle_count()
+    ));
+    observer.baking(layout.atlases.iter().map(|a| a.charts.len() as u64).sum());
+    for _ in 0..early.into_inner() {
+        observer.baked_one();
+    }
+    let mut lookups = Duration::ZERO;
+    let mut useful = Vec::with_capacity(layout.atlases.len());
     let mut finish = |(i, fitted): (usize, raster::FittedAtlas)| {
         let image = raster::assemble(&layout.atlases[i], fitted);
         useful.push(image.useful());
@@ -234,14 +251,17 @@ pub fn bake(
     // (mostly one thread: dilation, PNG encoding) while the charts of atlas i + 1 are fitted
     // (all threads, the first joining when done). One atlas at a time would leave a core idle
     // in every serial step.
-    let mut pending = None;
-    for i in 0..=layout.atlases.len() {
-        let next = || (i < layout.atlases.len()).then(|| fit(i));
+    let mut pending = first;
+    for i in 1..=layout.atlases.len() {
+        let next = || (i < layout.atlases.len()).then(|| fit(i, &|| observer.baked_one()));
         let (finished, fitted) = rayon::join(|| pending.take().map(&mut finish), next);
         finished.transpose()?;
         pending = fitted;
     }
-    let s = (start.elapsed() - lookups).as_secs_f64();
+    // The stages that ran beside the first fit keep their own times, so the times still add
+    // up to the whole run's.
+    let beside = Duration::from_secs_f64(mesh_s) + placing;
+    let s = (start.elapsed().saturating_sub(lookups + beside)).as_secs_f64();
     record.time("bake", s);
     record.peak("bake");
     observer.stage(&format!(
