@@ -250,14 +250,7 @@ pub fn rasterise(
     let eps = -1e-9 * area.abs();
     let lo = p[0].min(p[1]).min(p[2]);
     let hi = p[0].max(p[1]).max(p[2]);
-    let (x0, y0) = (
-        (lo.x.floor().max(0.0) as usize).max(window.x0),
-        (lo.y.floor().max(0.0) as usize).max(window.y0),
-    );
-    let (x1, y1) = (
-        (hi.x.ceil() as usize).min(window.x1),
-        (hi.y.ceil() as usize).min(window.y1),
-    );
+    let Window { x0, y0, x1, y1 } = window.touched_by(lo, hi);
     for y in y0..y1 {
         for (k, o) in offsets.iter().enumerate() {
             let sy = y as f64 + o.y - p[0].y;

@@ -256,16 +256,9 @@ impl<'a> Prepared<'a> {
             }
             let lo = p[0].min(p[1]).min(p[2]) - DVec2::splat(reach);
             let hi = p[0].max(p[1]).max(p[2]) + DVec2::splat(reach);
-            let (x0, y0) = (
-                (lo.x.floor().max(0.0) as usize).max(area.x0),
-                (lo.y.floor().max(0.0) as usize).max(area.y0),
-            );
-            let (x1, y1) = (
-                (hi.x.ceil() as usize).min(area.x1),
-                (hi.y.ceil() as usize).min(area.y1),
-            );
-            for y in y0..y1 {
-                for x in x0..x1 {
+            let near = area.touched_by(lo, hi);
+            for y in near.y0..near.y1 {
+                for x in near.x0..near.x1 {
                     let texel = local(x, y);
                     if full(texel) {
                         continue;
@@ -592,16 +585,7 @@ mod tests {
         );
         let windows = prepared.windows();
         assert_eq!(windows.len(), 4, "{windows:?}");
-        let whole = fit_chart(
-            &scene,
-            chart,
-            &frame,
-            2,
-            4,
-            Quantity::Illuminance,
-            &mipmaps,
-            &tonemap,
-        );
+        let whole = prepared.fit(Window::all(prepared.width, prepared.height));
         let (mut worst, mut seen) = (0.0f32, 0);
         for window in windows {
             let tile = prepared.fit(window);

@@ -41,6 +41,17 @@ impl Window {
         self.y1 - self.y0
     }
 
+    /// The texels of the window that the box `[lo, hi]` (texel units) touches; empty (`x1 ≤ x0`
+    /// or `y1 ≤ y0`) when it touches none.
+    pub fn touched_by(&self, lo: DVec2, hi: DVec2) -> Window {
+        Window {
+            x0: (lo.x.floor().max(0.0) as usize).max(self.x0),
+            y0: (lo.y.floor().max(0.0) as usize).max(self.y0),
+            x1: (hi.x.ceil() as usize).min(self.x1),
+            y1: (hi.y.ceil() as usize).min(self.y1),
+        }
+    }
+
     /// The window grown by `margin` texels per side, within `w × h`.
     pub fn grown(&self, margin: usize, w: usize, h: usize) -> Window {
         Window {

@@ -95,25 +95,6 @@ pub fn plane_of_atlas_uv(
     placed.frame().plane_of(chart, t)
 }
 
-/// Bakes one atlas: [`fit_atlas`], then [`assemble`].
-#[allow(clippy::too_many_arguments)]
-pub fn bake_atlas(
-    scene: &Scene,
-    charts: &[Chart],
-    layout: &AtlasLayout,
-    padding: u32,
-    jitter: u32,
-    what: Quantity,
-    mipmaps: &Mipmaps,
-    tonemap: &ToneMap,
-    done: &(dyn Fn() + Sync),
-) -> AtlasImage {
-    let fitted = fit_atlas(
-        scene, charts, layout, padding, jitter, what, mipmaps, tonemap, done,
-    );
-    assemble(layout, fitted)
-}
-
 /// An atlas's charts fitted, window by window, before they are written into its image: per
 /// window, the index of its chart in the layout.
 pub struct FittedAtlas(Vec<(usize, FittedChart)>);
@@ -444,7 +425,7 @@ mod tests {
     }
 
     fn bake(scene: &Scene, chart: &Chart, layout: &AtlasLayout) -> AtlasImage {
-        bake_atlas(
+        let fitted = fit_atlas(
             scene,
             std::slice::from_ref(chart),
             layout,
@@ -454,7 +435,8 @@ mod tests {
             &Mipmaps::none(),
             &tonemap(),
             &|| {},
-        )
+        );
+        assemble(layout, fitted)
     }
 
     #[test]
