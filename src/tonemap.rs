@@ -79,11 +79,14 @@ impl ToneMap {
                 if lw <= 0.0 {
                     Vec3::ZERO
                 } else {
-                    let scale = REINHARD_KEY / self.log_average.unwrap_or(1.0);
-                    let l = lw * scale;
-                    let white = self.white * scale;
+                    // In f64: l · (1 + l / w²) overflows f32 for luminances near its largest
+                    // values (3.4·10³⁸ lux gave inf / inf, so black texels). In f64 it is finite
+                    // for every finite f32 input, and so is the factor.
+                    let scale = REINHARD_KEY as f64 / self.log_average.unwrap_or(1.0) as f64;
+                    let l = lw as f64 * scale;
+                    let white = self.white as f64 * scale;
                     let ld = l * (1.0 + l / (white * white)) / (1.0 + l);
-                    q * (ld / lw)
+                    q * (ld / lw as f64) as f32
                 }
             }
         };
@@ -291,6 +294,28 @@ mod tests {
         assert_eq!(percentile(&v, 0.1), 1.0);
         assert_eq!(percentile(&v, 0.2), 2.0);
         assert_eq!(percentile(&v, 0.99), 3.0);
+    }
+
+    #[test]
+    fn reinhard_is_finite_and_white_for_the_largest_finite_inputs() {
+        // Luminance and log-average near f32's largest value: the display is finite, and white
+        // at and above the white point, not the NaN (black once clamped and written) that
+        // l · (1 + l / w²) in f32 gave.
+        for (log_average, white) in [(1.0, 1000.0), (3.0e38, 3.3e38), (1e-30, 1.0)] {
+            let tonemap = ToneMap {
+                operator: Operator::Reinhard,
+                quantity: crate::shading::Quantity::Illuminance,
+                white,
+                log_average: Some(log_average),
+            };
+            for q in [3.4e38, 1e38, 1e30] {
+                let d = tonemap.display(Vec3::splat(q));
+                assert!(d.is_finite(), "{q} ({log_average}, {white}): {d}");
+                if q >= white {
+                    assert!(d.min_element() > 254.9, "{q} ({log_average}, {white}): {d}");
+                }
+            }
+        }
     }
 
     #[test]
