@@ -52,11 +52,18 @@ impl Default for LoadOptions {
 
 /// Loads a glTF or GLB file into a [`Scene`].
 pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
-    // Step 1 - parse the document and resolve its buffers.
-    let bytes = std::fs::read(path).map_err(|source| LoadError::Io {
+    // Step 1 - parse the document and resolve its buffers. Only a regular file: reading a
+    // FIFO or a device would block or never end.
+    let io = |source| LoadError::Io {
         path: path.to_path_buf(),
         source,
-    })?;
+    };
+    if !std::fs::metadata(path).map_err(io)?.is_file() {
+        let not_a_file =
+            std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a regular file");
+        return Err(io(not_a_file));
+    }
+    let bytes = std::fs::read(path).map_err(io)?;
     let parse_error = |source| LoadError::Parse {
         path: path.to_path_buf(),
         source,

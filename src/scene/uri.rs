@@ -43,6 +43,10 @@ pub fn read(input: &Path, what: &str, uri: &str) -> Result<Vec<u8>, LoadError> {
             "it leads outside the input's folder (through a link)",
         ));
     }
+    // Step 3 - only a regular file: reading a FIFO or a device would block or never end.
+    if !std::fs::metadata(&canonical).map_err(read_error)?.is_file() {
+        return Err(refused("it is not a regular file"));
+    }
     std::fs::read(&canonical).map_err(read_error)
 }
 
@@ -140,6 +144,32 @@ pub fn data_uri_mime(uri: &str) -> Option<&str> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[cfg(unix)]
+    #[test]
+    fn a_fifo_is_refused_not_read() {
+        // Reading a FIFO blocks until a writer comes; the read runs on a thread so that a
+        // regression fails here instead of hanging the suite.
+        let dir = std::env::temp_dir().join(format!("lumatlas-fifo-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let fifo = dir.join("x.png");
+        let _ = std::fs::remove_file(&fifo);
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        assert!(made.is_ok_and(|s| s.success()), "mkfifo {}", fifo.display());
+        let input = dir.join("scene.gltf");
+        let (send, receive) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let _ = send.send(
+                read(&input, "image 0", "x.png")
+                    .map(|_| ())
+                    .map_err(|e| e.to_string()),
+            );
+        });
+        let result = receive.recv_timeout(std::time::Duration::from_secs(10));
+        let _ = std::fs::remove_dir_all(&dir);
+        let message = result.expect("the read returns").unwrap_err();
+        assert!(message.contains("not a regular file"), "{message}");
+    }
 
     #[test]
     fn relative_paths_stay_inside() {
