@@ -60,8 +60,22 @@ pub enum PrimitiveProblem {
     NoPositions,
     #[error("index {index} is out of range: the primitive has {vertices} vertices")]
     IndexOutOfRange { index: u32, vertices: usize },
-    #[error("accessor {accessor} ({semantic}) lies outside its buffer data or has no data")]
+    #[error("accessor {accessor} ({semantic}) lies outside its buffer data")]
     AccessorOutOfBounds { accessor: usize, semantic: String },
+    #[error("accessor {accessor} ({semantic}) has no elements (count 0)")]
+    AccessorEmpty { accessor: usize, semantic: String },
+    #[error(
+        "accessor {accessor} ({semantic}): bufferView {view} has byteStride {stride}, less than its {element}-byte element"
+    )]
+    StrideTooShort {
+        accessor: usize,
+        semantic: String,
+        // Small: the stride is below the element, which is at most 64 bytes (a MAT4 of f32);
+        // the error enum stays within clippy's size bound.
+        view: u32,
+        stride: u8,
+        element: u8,
+    },
     #[error("accessor {accessor} ({semantic}) has {found} elements, POSITION has {expected}")]
     AttributeCount {
         accessor: usize,
@@ -157,6 +171,8 @@ pub enum LoadError {
     },
     #[error("{path}: the scene holds no triangles")]
     NoTriangles { path: PathBuf },
+    #[error("{path}: requires the glTF extension {name}, which lumatlas does not support")]
+    RequiredExtension { path: PathBuf, name: String },
 }
 
 impl LoadError {
@@ -164,7 +180,9 @@ impl LoadError {
     pub fn kind(&self) -> ErrorKind {
         match self {
             LoadError::Io { .. } => ErrorKind::Caller,
-            LoadError::ImageType { .. } => ErrorKind::Unsupported,
+            LoadError::ImageType { .. } | LoadError::RequiredExtension { .. } => {
+                ErrorKind::Unsupported
+            }
             LoadError::Primitive {
                 problem: PrimitiveProblem::AttributeLayout { .. },
                 ..

@@ -363,6 +363,29 @@ const BAD: &[(&str, ErrorKind, &[&str])] = &[
         ErrorKind::InvalidInput,
         &["image 0: it has a bufferView but no mimeType"],
     ),
+    (
+        "quantization_required.gltf",
+        ErrorKind::Unsupported,
+        &["requires the glTF extension KHR_mesh_quantization"],
+    ),
+    (
+        "stride_short.gltf",
+        ErrorKind::InvalidInput,
+        &[
+            "accessor 0 (POSITION)",
+            "bufferView 0 has byteStride 8, less than its 12-byte element",
+        ],
+    ),
+    (
+        "index_count_zero.gltf",
+        ErrorKind::InvalidInput,
+        &["accessor 2 (indices) has no elements (count 0)"],
+    ),
+    (
+        "image_text_png.gltf",
+        ErrorKind::InvalidInput,
+        &["image 0: cannot decode", "PNG signature"],
+    ),
 ];
 
 #[test]

@@ -69,6 +69,7 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
         source,
     };
     let json = raw_json(path, &bytes)?;
+    check_required_extensions(path, &json)?;
     check_position_references(path, &json)?;
     let gltf = gltf::Gltf::from_slice(&bytes).map_err(parse_error)?;
     let transforms = node_transforms(path, &json, gltf.document.nodes().len())?;
@@ -170,6 +171,26 @@ fn raw_json(path: &Path, bytes: &[u8]) -> Result<serde_json::Value, LoadError> {
         bytes.to_vec()
     };
     serde_json::from_slice(&json_bytes).map_err(|e| parse_error(gltf::Error::Deserialize(e)))
+}
+
+/// Extensions a file may require: they change nothing lumatlas reads (an unlit material's base
+/// colour is still its base colour).
+const SUPPORTED_REQUIRED: &[&str] = &["KHR_materials_unlit"];
+
+/// A file that requires an extension lumatlas does not implement cannot be read correctly
+/// (glTF 2.0 §3.12): refused by name before parsing, which would otherwise report, say,
+/// KHR_mesh_quantization's integer positions as an invalid file.
+fn check_required_extensions(path: &Path, json: &serde_json::Value) -> Result<(), LoadError> {
+    let required = json.get("extensionsRequired").and_then(|r| r.as_array());
+    for name in required.into_iter().flatten().filter_map(|n| n.as_str()) {
+        if !SUPPORTED_REQUIRED.contains(&name) {
+            return Err(LoadError::RequiredExtension {
+                path: path.to_path_buf(),
+                name: name.to_string(),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// `gltf-json` 1.4 validates a primitive's POSITION accessor by indexing the accessor array
@@ -732,19 +753,32 @@ fn read_accessor<T: gltf::accessor::Item>(
         accessor: accessor.index(),
         semantic: semantic.to_string(),
     };
+    let empty = || PrimitiveProblem::AccessorEmpty {
+        accessor: accessor.index(),
+        semantic: semantic.to_string(),
+    };
     let element = std::mem::size_of::<T>();
-    if accessor.count() == 0 || accessor.size() != element {
+    if accessor.count() == 0 {
+        return Err(empty());
+    }
+    if accessor.size() != element {
         return Err(out_of_bounds());
     }
     let views =
         std::iter::once(accessor.view()).chain(accessor.sparse().map(|s| Some(s.values().view())));
     for view in views.flatten() {
-        if view.stride().is_some_and(|s| s < element) {
-            return Err(out_of_bounds());
+        if let Some(stride) = view.stride().filter(|&s| s < element) {
+            return Err(PrimitiveProblem::StrideTooShort {
+                accessor: accessor.index(),
+                semantic: semantic.to_string(),
+                view: view.index() as u32,
+                stride: stride as u8,
+                element: element as u8,
+            });
         }
     }
     if accessor.sparse().is_some_and(|s| s.count() == 0) {
-        return Err(out_of_bounds());
+        return Err(empty());
     }
     let iter = gltf::accessor::Iter::<T>::new(accessor.clone(), |b: gltf::Buffer| {
         buffers.get(b.index()).map(Vec::as_slice)
@@ -882,11 +916,17 @@ fn decode_texture(
     let format = match image::guess_format(&bytes) {
         Ok(f @ (image::ImageFormat::Png | image::ImageFormat::Jpeg)) => f,
         Ok(other) => return Err(type_error(format!("{other:?}"))),
-        Err(_) => {
-            return Err(type_error(
-                declared.unwrap_or_else(|| "unknown".to_string()),
-            ))
-        }
+        // Declared PNG or JPEG but not recognised as either: broken data (decoding says
+        // why), not an unsupported type.
+        Err(_) => match declared.as_deref() {
+            Some("image/png") => image::ImageFormat::Png,
+            Some("image/jpeg") => image::ImageFormat::Jpeg,
+            _ => {
+                return Err(type_error(
+                    declared.unwrap_or_else(|| "unknown".to_string()),
+                ))
+            }
+        },
     };
     let decoded = image::load_from_memory_with_format(&bytes, format).map_err(|source| {
         LoadError::ImageDecode {
