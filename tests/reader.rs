@@ -255,6 +255,61 @@ fn far_from_origin_keeps_millimetres() {
 }
 
 #[test]
+fn a_triangle_that_collapses_in_f32_is_dropped() {
+    // One mesh, a 1 m triangle and a 20 µm one, placed at x = 0 and x = 2000: both are sound
+    // in f64 world coordinates, but stored in f32 about the centre (x = 1000, 61 µm steps) the
+    // small ones collapse. They must be dropped and counted, not handed to the stages.
+    use base64::Engine;
+    let positions: [[f32; 3]; 6] = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 0.0, -1.0],
+        [0.5, 0.0, -0.5],
+        [0.50002, 0.0, -0.5],
+        [0.5, 0.0, -0.50002],
+    ];
+    let mut bin: Vec<u8> = positions
+        .iter()
+        .flatten()
+        .flat_map(|c| c.to_le_bytes())
+        .collect();
+    bin.extend((0..6).flat_map(|_| 100.0f32.to_le_bytes()));
+    bin.extend((0..6u16).flat_map(|i| i.to_le_bytes()));
+    let json = format!(
+        r#"{{"asset": {{"version": "2.0"}}, "scene": 0, "scenes": [{{"nodes": [0, 1]}}],
+        "nodes": [{{"mesh": 0}}, {{"mesh": 0, "translation": [2000, 0, 0]}}],
+        "meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0, "_ILLUMINANCE": 1}},
+            "indices": 2}}]}}],
+        "buffers": [{{"byteLength": {len}, "uri": "data:application/octet-stream;base64,{data}"}}],
+        "bufferViews": [{{"buffer": 0, "byteOffset": 0, "byteLength": 72}},
+            {{"buffer": 0, "byteOffset": 72, "byteLength": 24}},
+            {{"buffer": 0, "byteOffset": 96, "byteLength": 12}}],
+        "accessors": [
+            {{"bufferView": 0, "componentType": 5126, "count": 6, "type": "VEC3",
+              "min": [0, 0, -1], "max": [1, 0, 0]}},
+            {{"bufferView": 1, "componentType": 5126, "count": 6, "type": "SCALAR"}},
+            {{"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"}}]}}"#,
+        len = bin.len(),
+        data = base64::engine::general_purpose::STANDARD.encode(&bin),
+    );
+    let dir = std::env::temp_dir().join(format!("lumatlas-f32-collapse-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("collapse.gltf");
+    std::fs::write(&path, json).unwrap();
+    let scene = load(&path, &LoadOptions::default());
+    let _ = std::fs::remove_dir_all(&dir);
+    let scene = scene.unwrap();
+    assert_eq!(scene.triangles.len(), 2);
+    assert_eq!(scene.warnings.degenerate_triangles, 2);
+    for t in &scene.triangles {
+        let [a, b, c] = t
+            .vertices
+            .map(|v| scene.vertices.position[v as usize].as_dvec3());
+        assert!((b - a).cross(c - a).length() > 0.1, "{a} {b} {c}");
+    }
+}
+
+#[test]
 fn missing_illuminance_alternatives() {
     let path = data("bad/missing_illum.gltf");
     let zero = LoadOptions {

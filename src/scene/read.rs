@@ -136,6 +136,21 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
         .iter()
         .map(|p| (*p - origin).as_vec3())
         .collect();
+    // Step 6 - degeneracy again, in the precision the stages use: a triangle that is fine in f64
+    // world coordinates may collapse in f32 relative to the origin (a 20 µm triangle 1 km away,
+    // where f32 resolves 61 µm), and the stages would then divide by its zero area.
+    let mut triangles = staging.triangles;
+    let before = triangles.len();
+    triangles.retain(|t| {
+        let [a, b, c] = t.vertices.map(|v| vertices.position[v as usize].as_dvec3());
+        !is_degenerate(a, b, c)
+    });
+    warnings.degenerate_triangles += before - triangles.len();
+    if triangles.is_empty() {
+        return Err(LoadError::NoTriangles {
+            path: path.to_path_buf(),
+        });
+    }
 
     let source = SourceSummary {
         meshes: document.meshes().len(),
@@ -147,7 +162,7 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
     Ok(Scene {
         origin,
         vertices,
-        triangles: staging.triangles,
+        triangles,
         materials: scene_materials,
         textures,
         source,
