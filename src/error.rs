@@ -171,6 +171,10 @@ pub enum LoadError {
     },
     #[error("{path}: the scene holds no triangles")]
     NoTriangles { path: PathBuf },
+    #[error(
+        "{path}: the scene holds {count} triangles after instancing, more than the limit of {max} (raise it with --max-triangles)"
+    )]
+    TooManyTriangles { path: PathBuf, count: u64, max: u64 },
     #[error("{path}: requires the glTF extension {name}, which lumatlas does not support")]
     RequiredExtension { path: PathBuf, name: String },
 }
@@ -179,7 +183,7 @@ impl LoadError {
     /// Whose fault this is.
     pub fn kind(&self) -> ErrorKind {
         match self {
-            LoadError::Io { .. } => ErrorKind::Caller,
+            LoadError::Io { .. } | LoadError::TooManyTriangles { .. } => ErrorKind::Caller,
             LoadError::ImageType { .. } | LoadError::RequiredExtension { .. } => {
                 ErrorKind::Unsupported
             }

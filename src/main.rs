@@ -39,6 +39,9 @@ struct InputArgs {
     /// What to do with a triangle primitive that lacks the attribute.
     #[arg(long, value_enum, default_value_t = MissingIlluminance::Error)]
     missing_illuminance: MissingIlluminance,
+    /// Most triangles the scene may hold after instancing (checked before any geometry is read).
+    #[arg(long, default_value_t = lumatlas::scene::read::DEFAULT_MAX_TRIANGLES)]
+    max_triangles: u64,
 }
 
 /// Options of the bake stages (defaults as in `Settings`).
@@ -267,6 +270,7 @@ impl InputArgs {
         LoadOptions {
             attribute: self.attribute.clone(),
             missing_illuminance: self.missing_illuminance,
+            max_triangles: self.max_triangles,
         }
     }
 }

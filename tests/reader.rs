@@ -310,6 +310,28 @@ fn a_triangle_that_collapses_in_f32_is_dropped() {
 }
 
 #[test]
+fn the_triangle_limit_counts_instances_before_reading() {
+    // nested.gltf places one mesh several times: the limit applies to the instanced count.
+    let path = data("data/nested.gltf");
+    let scene = read("data/nested.gltf");
+    let n = scene.triangles.len() as u64;
+    let limited = |max_triangles| LoadOptions {
+        max_triangles,
+        ..LoadOptions::default()
+    };
+    assert_eq!(load(&path, &limited(n)).unwrap().triangles.len() as u64, n);
+    let error = load(&path, &limited(n - 1)).unwrap_err();
+    assert_eq!(error.kind(), ErrorKind::Caller);
+    let message = error.to_string();
+    assert!(
+        message.contains(&format!("holds {n} triangles after instancing"))
+            && message.contains("--max-triangles"),
+        "{message}"
+    );
+    assert!(scene.source.mesh_instances > 1, "instancing is exercised");
+}
+
+#[test]
 fn missing_illuminance_alternatives() {
     let path = data("bad/missing_illum.gltf");
     let zero = LoadOptions {

@@ -39,13 +39,21 @@ pub struct LoadOptions {
     pub attribute: String,
     /// Default: [`MissingIlluminance::Error`].
     pub missing_illuminance: MissingIlluminance,
+    /// Most triangles the scene may hold after instancing, checked from the file's counts
+    /// before any geometry is read. Default: [`DEFAULT_MAX_TRIANGLES`].
+    pub max_triangles: u64,
 }
+
+/// Default of [`LoadOptions::max_triangles`]: 50 M, ten times the paper's largest scenes. A
+/// small file that instances a mesh a hundred thousand times would otherwise fill memory.
+pub const DEFAULT_MAX_TRIANGLES: u64 = 50_000_000;
 
 impl Default for LoadOptions {
     fn default() -> Self {
         LoadOptions {
             attribute: DEFAULT_ATTRIBUTE.to_string(),
             missing_illuminance: MissingIlluminance::Error,
+            max_triangles: DEFAULT_MAX_TRIANGLES,
         }
     }
 }
@@ -76,8 +84,24 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
     let document = gltf.document;
     let buffers = load_buffers(path, &document, gltf.blob)?;
 
-    // Step 2 - flatten the node hierarchy into (mesh, world matrix) placements.
+    // Step 2 - flatten the node hierarchy into (mesh, world matrix) placements, and check the
+    // triangles they make against the limit before any geometry is read.
     let placements = placements(path, &document, &transforms)?;
+    let count: u64 = placements
+        .iter()
+        .map(|(mesh, _)| {
+            mesh.primitives()
+                .map(|p| declared_triangles(&p))
+                .sum::<u64>()
+        })
+        .fold(0, u64::saturating_add);
+    if count > options.max_triangles {
+        return Err(LoadError::TooManyTriangles {
+            path: path.to_path_buf(),
+            count,
+            max: options.max_triangles,
+        });
+    }
 
     // Step 3 - read each placed primitive into world space.
     let mut reader = Reader {
@@ -693,6 +717,22 @@ fn is_degenerate(a: DVec3, b: DVec3, c: DVec3) -> bool {
         .max((c - a).length_squared())
         .max((c - b).length_squared());
     twice_area.is_nan() || twice_area <= 1e-10 * longest_sq
+}
+
+/// The triangles a primitive declares (before degenerate ones are dropped), from its accessor
+/// counts alone.
+fn declared_triangles(primitive: &gltf::Primitive) -> u64 {
+    let vertices = match primitive.indices() {
+        Some(indices) => indices.count(),
+        None => primitive
+            .get(&gltf::Semantic::Positions)
+            .map_or(0, |p| p.count()),
+    } as u64;
+    match primitive.mode() {
+        Mode::Triangles => vertices / 3,
+        Mode::TriangleStrip | Mode::TriangleFan => vertices.saturating_sub(2),
+        _ => 0,
+    }
 }
 
 /// Triangle list from a triangle mode and its indices (glTF 2.0, 3.7.2.1).
