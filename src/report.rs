@@ -119,6 +119,8 @@ pub fn build(
     let warnings = [
         ("degenerate_triangles", w.degenerate_triangles),
         ("non_finite_positions", w.non_finite_positions),
+        ("outlier_positions", w.outlier_positions),
+        ("outlier_uvs", w.outlier_uvs),
         ("nan_illuminance", w.nan_illuminance),
         ("inf_illuminance", w.inf_illuminance),
         ("negative_illuminance", w.negative_illuminance),

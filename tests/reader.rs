@@ -309,6 +309,120 @@ fn a_triangle_that_collapses_in_f32_is_dropped() {
     }
 }
 
+/// Writes a one-mesh glTF (100 lux everywhere; with TEXCOORD_0 and a 4 × 4 texture when `uv`
+/// is given) into a fresh temporary folder and loads it.
+fn load_generated(
+    name: &str,
+    positions: &[[f32; 3]],
+    uv: Option<&[[f32; 2]]>,
+    indices: &[u16],
+) -> Scene {
+    use base64::Engine;
+    let n = positions.len();
+    let mut bin: Vec<u8> = positions
+        .iter()
+        .flatten()
+        .flat_map(|c| c.to_le_bytes())
+        .collect();
+    bin.extend((0..n).flat_map(|_| 100.0f32.to_le_bytes()));
+    let uv_offset = bin.len();
+    if let Some(uv) = uv {
+        bin.extend(uv.iter().flatten().flat_map(|c| c.to_le_bytes()));
+    }
+    let index_offset = bin.len();
+    bin.extend(indices.iter().flat_map(|i| i.to_le_bytes()));
+    let b64 = |bytes: &[u8]| base64::engine::general_purpose::STANDARD.encode(bytes);
+    let mut png = Vec::new();
+    image::RgbImage::from_pixel(4, 4, image::Rgb([200, 100, 50]))
+        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .unwrap();
+    let textured = uv.is_some();
+    let json = serde_json::json!({
+        "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{
+            "attributes": if textured {
+                serde_json::json!({"POSITION": 0, "_ILLUMINANCE": 1, "TEXCOORD_0": 3})
+            } else {
+                serde_json::json!({"POSITION": 0, "_ILLUMINANCE": 1})
+            },
+            "indices": 2, "material": 0}]}],
+        "materials": [if textured {
+            serde_json::json!({"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}})
+        } else {
+            serde_json::json!({})
+        }],
+        "textures": [{"source": 0}],
+        "images": [{"uri": format!("data:image/png;base64,{}", b64(&png))}],
+        "buffers": [{"byteLength": bin.len(),
+            "uri": format!("data:application/octet-stream;base64,{}", b64(&bin))}],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": 12 * n},
+            {"buffer": 0, "byteOffset": 12 * n, "byteLength": 4 * n},
+            {"buffer": 0, "byteOffset": index_offset, "byteLength": 2 * indices.len()},
+            {"buffer": 0, "byteOffset": uv_offset, "byteLength": 8 * n}],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": n, "type": "VEC3",
+             "min": (0..3).map(|a| positions.iter().map(|p| p[a]).fold(f32::MAX, f32::min)).collect::<Vec<_>>(),
+             "max": (0..3).map(|a| positions.iter().map(|p| p[a]).fold(f32::MIN, f32::max)).collect::<Vec<_>>()},
+            {"bufferView": 1, "componentType": 5126, "count": n, "type": "SCALAR"},
+            {"bufferView": 2, "componentType": 5123, "count": indices.len(), "type": "SCALAR"},
+            {"bufferView": 3, "componentType": 5126, "count": n, "type": "VEC2"}]
+    });
+    let dir = std::env::temp_dir().join(format!("lumatlas-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("{name}.gltf"));
+    std::fs::write(&path, json.to_string()).unwrap();
+    let scene = load(&path, &LoadOptions::default());
+    let _ = std::fs::remove_dir_all(&dir);
+    scene.unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+#[test]
+fn a_stray_vertex_is_dropped_not_baked() {
+    // A 1 m quad and one triangle reaching to x = 10⁷ m: the scene's bounds, origin and f32
+    // precision must follow the quad. (At 3·10³⁸ the triangle's area overflows and it is
+    // dropped as degenerate already.)
+    let positions = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 0.0, -1.0],
+        [0.0, 0.0, -1.0],
+        [1.0e7, 0.0, 0.0],
+    ];
+    let scene = load_generated("stray", &positions, None, &[0, 1, 2, 0, 2, 3, 1, 4, 2]);
+    assert_eq!(scene.triangles.len(), 2);
+    assert_eq!(scene.warnings.outlier_positions, 1);
+    assert_eq!(scene.warnings.degenerate_triangles, 0);
+    assert_eq!(scene.vertices.len(), 4, "the stray vertex goes too");
+    assert!(
+        (scene.origin - DVec3::new(0.5, 0.0, -0.5)).length() < 1e-9,
+        "{}",
+        scene.origin
+    );
+}
+
+#[test]
+fn an_unaddressable_texture_coordinate_is_dropped() {
+    // u = 10⁶ at one vertex of a textured quad (f32 steps of 1/16 there): its triangle goes,
+    // the other stays.
+    let positions = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 0.0, -1.0],
+        [0.0, 0.0, -1.0],
+    ];
+    let uv = [[0.0, 0.0], [1.0e6, 0.0], [1.0, 1.0], [0.0, 1.0]];
+    let scene = load_generated("uv", &positions, Some(&uv), &[0, 1, 2, 0, 2, 3]);
+    assert_eq!(scene.triangles.len(), 1);
+    assert_eq!(scene.warnings.outlier_uvs, 1);
+    assert!(scene
+        .vertices
+        .uv
+        .iter()
+        .all(|t| t.abs().max_element() <= 1.0));
+}
+
 #[test]
 fn the_triangle_limit_counts_instances_before_reading() {
     // nested.gltf places one mesh several times: the limit applies to the instanced count.

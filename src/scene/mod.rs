@@ -161,6 +161,12 @@ pub struct Warnings {
     pub degenerate_triangles: usize,
     /// Triangles with a non-finite vertex position; dropped.
     pub non_finite_positions: usize,
+    /// Triangles with a vertex far outside the rest of the scene (see
+    /// [`read::OUTLIER_FACTOR`]); dropped, so one stray vertex cannot inflate the extent.
+    pub outlier_positions: usize,
+    /// Triangles with a texture coordinate beyond ±[`read::MAX_UV`], where f32 cannot address
+    /// a texel; dropped.
+    pub outlier_uvs: usize,
     /// NaN illuminance components; set to 0.
     pub nan_illuminance: usize,
     /// Infinite illuminance components; set to 0.
@@ -187,6 +193,14 @@ impl Warnings {
             (
                 self.non_finite_positions,
                 "triangles with non-finite positions dropped",
+            ),
+            (
+                self.outlier_positions,
+                "triangles with a vertex far outside the rest of the scene dropped",
+            ),
+            (
+                self.outlier_uvs,
+                "triangles with texture coordinates beyond ±65536 dropped",
             ),
             (self.nan_illuminance, "NaN illuminance values set to 0"),
             (self.inf_illuminance, "infinite illuminance values set to 0"),

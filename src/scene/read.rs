@@ -152,8 +152,14 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
     warnings.ignored_extensions = document.extensions_used().map(str::to_string).collect();
     let mut vertices = staging.vertices;
     sanitise_illuminance(&mut vertices.illuminance, &mut warnings);
+    let mut triangles = staging.triangles;
+    drop_outliers(&staging.world, &vertices.uv, &mut triangles, &mut warnings);
     let mut bounds = Bounds::EMPTY;
-    staging.world.iter().for_each(|p| bounds.include(*p));
+    for t in &triangles {
+        t.vertices
+            .iter()
+            .for_each(|&v| bounds.include(staging.world[v as usize]));
+    }
     let origin = bounds.center();
     vertices.position = staging
         .world
@@ -163,7 +169,6 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
     // Step 6 - degeneracy again, in the precision the stages use: a triangle that is fine in f64
     // world coordinates may collapse in f32 relative to the origin (a 20 µm triangle 1 km away,
     // where f32 resolves 61 µm), and the stages would then divide by its zero area.
-    let mut triangles = staging.triangles;
     let before = triangles.len();
     triangles.retain(|t| {
         let [a, b, c] = t.vertices.map(|v| vertices.position[v as usize].as_dvec3());
@@ -175,6 +180,8 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
             path: path.to_path_buf(),
         });
     }
+    // The dropped triangles' vertices go too: an outlier's may not even be finite in f32.
+    compact(&mut vertices, &mut triangles);
 
     let source = SourceSummary {
         meshes: document.meshes().len(),
@@ -192,6 +199,90 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
         source,
         warnings,
     })
+}
+
+/// A vertex farther than this many times the scene's typical extent from its median (per axis)
+/// is an outlier: the scene's bounds, its origin and the f32 precision of every position follow
+/// it. The typical extent is the largest per-axis interquartile range of the vertices, at least
+/// 1 m, so a 20 m building keeps whatever lies within 20 km of it.
+pub const OUTLIER_FACTOR: f64 = 1000.0;
+
+/// Largest texture coordinate magnitude kept: beyond 2¹⁶, f32 steps are 1/128 or coarser, two
+/// texels of a 256² texture, and a triangle there asks stage 2 for absurd resolutions.
+pub const MAX_UV: f32 = 65536.0;
+
+/// Keeps only the vertices the triangles use, in their order (nothing changes when all are).
+fn compact(vertices: &mut Vertices, triangles: &mut [Triangle]) {
+    let mut used = vec![false; vertices.len()];
+    triangles
+        .iter()
+        .for_each(|t| t.vertices.iter().for_each(|&v| used[v as usize] = true));
+    if used.iter().all(|&u| u) {
+        return;
+    }
+    let mut remap = vec![u32::MAX; used.len()];
+    for (kept, (v, _)) in used.iter().enumerate().filter(|(_, &u)| u).enumerate() {
+        remap[v] = kept as u32;
+    }
+    triangles
+        .iter_mut()
+        .for_each(|t| t.vertices = t.vertices.map(|v| remap[v as usize]));
+    fn keep<T: Copy>(values: &[T], used: &[bool]) -> Vec<T> {
+        values
+            .iter()
+            .zip(used)
+            .filter(|(_, &u)| u)
+            .map(|(v, _)| *v)
+            .collect()
+    }
+    vertices.position = keep(&vertices.position, &used);
+    vertices.normal = keep(&vertices.normal, &used);
+    vertices.illuminance = keep(&vertices.illuminance, &used);
+    vertices.uv = keep(&vertices.uv, &used);
+}
+
+/// Drops the triangles with an outlier vertex position or texture coordinate, counting them.
+fn drop_outliers(
+    world: &[DVec3],
+    uv: &[Vec2],
+    triangles: &mut Vec<Triangle>,
+    warnings: &mut Warnings,
+) {
+    let referenced: Vec<u32> = {
+        let mut v: Vec<u32> = triangles.iter().flat_map(|t| t.vertices).collect();
+        v.sort_unstable();
+        v.dedup();
+        v
+    };
+    let quantile = |axis: usize, q: f64| -> f64 {
+        let mut c: Vec<f64> = referenced
+            .iter()
+            .map(|&v| world[v as usize][axis])
+            .collect();
+        let k = ((c.len() - 1) as f64 * q).round() as usize;
+        *c.select_nth_unstable_by(k, f64::total_cmp).1
+    };
+    if referenced.is_empty() {
+        return;
+    }
+    let median = DVec3::from_array(std::array::from_fn(|a| quantile(a, 0.5)));
+    let extent = (0..3)
+        .map(|a| quantile(a, 0.75) - quantile(a, 0.25))
+        .fold(1.0, f64::max);
+    let reach = OUTLIER_FACTOR * extent;
+    let far = |v: u32| (world[v as usize] - median).abs().max_element() > reach;
+    let unaddressable = |v: u32| uv[v as usize].abs().max_element() > MAX_UV;
+    triangles.retain(|t| {
+        if t.vertices.iter().any(|&v| far(v)) {
+            warnings.outlier_positions += 1;
+            false
+        } else if t.vertices.iter().any(|&v| unaddressable(v)) {
+            warnings.outlier_uvs += 1;
+            false
+        } else {
+            true
+        }
+    });
 }
 
 /// The document's JSON, parsed on its own: `gltf-json` reads node transforms as `f32` and
