@@ -97,21 +97,40 @@ pub fn resolutions(
     };
     let mut floor = None;
     if total(0.0) > limit {
-        let lo = wanted.iter().copied().fold(f64::INFINITY, f64::min);
-        let mut hi = lo;
-        while total(hi) > limit {
-            hi *= 2.0;
-        }
-        // `lo` fails: a floor under every chart's texel changes nothing.
-        let found = search::bisect(
-            lo,
-            (hi, ()),
-            search::Split::Linear,
-            60,
-            |_, _| false,
-            |f| (total(f) <= limit).then_some(()),
-        );
-        floor = Some(found.at);
+        let lo = wanted
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min)
+            .max(f64::MIN_POSITIVE);
+        // Every chart keeps at least one texel: at a floor of the largest chart side each has
+        // exactly one, the smallest total there is. More charts than the limit fit under no
+        // floor; every chart then takes its minimum and stage 4 reports the scene over the
+        // atlas budget (without this, the doubling below never ended).
+        let largest = charts
+            .iter()
+            .map(|c| c.rect.size().max_element())
+            .fold(0.0f64, f64::max)
+            .max(lo);
+        floor = Some(if charts.len() as u64 > limit {
+            largest
+        } else {
+            // Ends by `largest` at the latest, where the total is the chart count.
+            let mut hi = lo;
+            while hi < largest && total(hi) > limit {
+                hi *= 2.0;
+            }
+            let hi = if total(hi) > limit { largest } else { hi };
+            // `lo` fails: a floor under every chart's texel changes nothing.
+            search::bisect(
+                lo,
+                (hi, ()),
+                search::Split::Linear,
+                60,
+                |_, _| false,
+                |f| (total(f) <= limit).then_some(()),
+            )
+            .at
+        });
     }
     let f = floor.unwrap_or(0.0);
     let resolutions = charts

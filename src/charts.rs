@@ -145,6 +145,7 @@ pub fn build(scene: &Scene, settings: &ChartSettings) -> Vec<Chart> {
             .then(a.cmp(&b))
     });
     let mut owner = vec![UNASSIGNED; scene.triangles.len()];
+    let mut releases = vec![0u8; scene.triangles.len()];
     let mut members_of: Vec<Vec<u32>> = Vec::new();
     loop {
         let mut grew = false;
@@ -154,7 +155,14 @@ pub fn build(scene: &Scene, settings: &ChartSettings) -> Vec<Chart> {
             }
             let id = members_of.len() as u32;
             let members = grow(
-                scene, &geometry, &adjacency, &mut owner, seed, id, cos_limit,
+                scene,
+                &geometry,
+                &adjacency,
+                &mut owner,
+                &mut releases,
+                seed,
+                id,
+                cos_limit,
             );
             members_of.push(members);
             grew = true;
@@ -184,6 +192,24 @@ pub fn build(scene: &Scene, settings: &ChartSettings) -> Vec<Chart> {
         })
         .collect()
 }
+
+/// Edges shared by at most this many triangles connect every pair of them; wider fans connect
+/// consecutive ones only. Ordinary non-manifold edges (a few sheets meeting) keep every pair.
+const FAN_ALL_PAIRS: usize = 8;
+/// A triangle step 4 has released this many times is no longer admitted by growth, only
+/// seeded: without it, k stacked copies are each grown into and released by k charts (k²).
+const MAX_RELEASES: u8 = 4;
+/// Step 4's rounds per chart; past them the chart is its seed alone (always valid: one
+/// triangle is within the angle of its own normal and cannot fold), the rest seeds later.
+const MAX_TRIM_ROUNDS: u32 = 32;
+/// Fold tests a chart of m members may take: FOLD_TESTS_PER_MEMBER · m + FOLD_TESTS_BASE.
+/// Past them the members not yet tested count as folding (are released), so a chart of long
+/// slivers or coincident sheets costs linear time; ordinary charts take a few tests per member.
+const FOLD_TESTS_PER_MEMBER: usize = 64;
+const FOLD_TESTS_BASE: usize = 4096;
+/// The fold grid holds at most this many cell entries per member: a grid too fine for long
+/// slivers (each spanning many cells) is coarsened until it does.
+const FOLD_CELLS_PER_MEMBER: u64 = 16;
 
 const UNASSIGNED: u32 = u32::MAX;
 /// Marks triangles a chart is still deciding about.
@@ -260,7 +286,9 @@ fn weld(scene: &Scene) -> Vec<u32> {
     rep
 }
 
-/// Step 2 - triangles sharing a welded edge (all of them, on non-manifold edges), as CSR lists.
+/// Step 2 - triangles sharing a welded edge, as CSR lists: all of them on an edge of at most
+/// [`FAN_ALL_PAIRS`] triangles, consecutive ones (by index) on a wider fan, so the lists stay
+/// linear in the triangles whatever the fans.
 struct Adjacency {
     offsets: Vec<u32>,
     neighbours: Vec<u32>,
@@ -283,11 +311,22 @@ impl Adjacency {
         edges.par_sort_unstable();
         let mut pairs: Vec<(u32, u32)> = Vec::new();
         for group in edges.chunk_by(|a, b| a.0 == b.0) {
-            for (i, a) in group.iter().enumerate() {
-                for b in &group[i + 1..] {
-                    if a.1 != b.1 {
-                        pairs.push((a.1, b.1));
-                        pairs.push((b.1, a.1));
+            if group.len() <= FAN_ALL_PAIRS {
+                for (i, a) in group.iter().enumerate() {
+                    for b in &group[i + 1..] {
+                        if a.1 != b.1 {
+                            pairs.push((a.1, b.1));
+                            pairs.push((b.1, a.1));
+                        }
+                    }
+                }
+            } else {
+                // A wide fan (k coincident copies, or k sheets on one edge) would give k² pairs:
+                // a chain in triangle order keeps the fan connected with 2(k − 1).
+                for w in group.windows(2) {
+                    if w[0].1 != w[1].1 {
+                        pairs.push((w[0].1, w[1].1));
+                        pairs.push((w[1].1, w[0].1));
                     }
                 }
             }
@@ -313,11 +352,14 @@ impl Adjacency {
 }
 
 /// Steps 3 and 4 for one seed: grows, then trims until the chart meets its guarantees.
+/// `releases` counts, per triangle, how often step 4 gave it up ([`MAX_RELEASES`]).
+#[allow(clippy::too_many_arguments)]
 fn grow(
     scene: &Scene,
     geometry: &Geometry,
     adjacency: &Adjacency,
     owner: &mut [u32],
+    releases: &mut [u8],
     seed: u32,
     id: u32,
     cos_limit: f64,
@@ -332,7 +374,10 @@ fn grow(
         next += 1;
         for &n in adjacency.of(t) {
             let ni = n as usize;
-            if owner[ni] != UNASSIGNED || scene.triangles[ni].material != material {
+            if owner[ni] != UNASSIGNED
+                || releases[ni] >= MAX_RELEASES
+                || scene.triangles[ni].material != material
+            {
                 continue;
             }
             let candidate = direction + geometry.normal[ni] * geometry.area[ni];
@@ -346,7 +391,18 @@ fn grow(
 
     // Step 4 - the final direction may have drifted from early members, and the projection may
     // fold: drop offenders, keep the connected part with the seed, release the rest.
+    let mut rounds = 0;
     loop {
+        if rounds == MAX_TRIM_ROUNDS {
+            for &t in &members {
+                owner[t as usize] = UNASSIGNED;
+                releases[t as usize] = releases[t as usize].saturating_add(1);
+            }
+            owner[seed as usize] = PENDING;
+            members = vec![seed];
+            break;
+        }
+        rounds += 1;
         let direction = mean_normal(geometry, &members);
         let mut drop: Vec<bool> = members
             .iter()
@@ -371,11 +427,16 @@ fn grow(
             }
         }
         let connected = component(adjacency, owner, &kept, seed);
-        for &t in &kept {
+        for &t in &members {
             owner[t as usize] = UNASSIGNED;
         }
         for &t in &connected {
             owner[t as usize] = PENDING;
+        }
+        for &t in &members {
+            if owner[t as usize] == UNASSIGNED {
+                releases[t as usize] = releases[t as usize].saturating_add(1);
+            }
         }
         members = connected;
     }
@@ -441,33 +502,60 @@ fn folds(scene: &Scene, members: &[u32], direction: DVec3) -> Vec<usize> {
     }
     let extent = (hi - lo).max_element().max(1e-12);
     // A grid with about one triangle per cell; pairs are tested only within shared cells.
-    let cells = (triangles.len() as f64).sqrt().ceil().clamp(1.0, 2048.0);
-    let cell = extent / cells;
-    let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
-    let range = |t: &[DVec2; 3]| {
+    let mut cells = (triangles.len() as f64).sqrt().ceil().clamp(1.0, 2048.0);
+    let range = |t: &[DVec2; 3], cell: f64| {
         let a = t[0].min(t[1]).min(t[2]);
         let b = t[0].max(t[1]).max(t[2]);
         let q = |p: DVec2| ((p - lo) / cell).floor().as_i64vec2();
         (q(a), q(b))
     };
-    for (k, t) in triangles.iter().enumerate() {
-        let (a, b) = range(t);
-        for x in a.x..=b.x {
-            for y in a.y..=b.y {
-                grid.entry((x, y)).or_default().push(k);
-            }
-        }
+    let entries = |cell: f64| -> u64 {
+        triangles
+            .iter()
+            .map(|t| {
+                let (a, b) = range(t, cell);
+                (b.x - a.x + 1) as u64 * (b.y - a.y + 1) as u64
+            })
+            .sum()
+    };
+    // Long slivers span many cells each: coarsen until the entries are linear in the members.
+    let max_entries = FOLD_CELLS_PER_MEMBER * triangles.len() as u64;
+    while cells > 1.0 && entries(extent / cells) > max_entries {
+        cells = (cells / 2.0).floor().max(1.0);
     }
+    let cell = extent / cells;
     let epsilon = extent * 1e-9;
+    let mut budget = FOLD_TESTS_PER_MEMBER * triangles.len() + FOLD_TESTS_BASE;
+    // A member folds when it overlaps any earlier member in a shared cell. Members are visited
+    // in order, each cell listing the earlier ones, and a member's tests stop at its first
+    // overlap: k coincident copies cost k tests, not k². Past the budget, the members left
+    // count as folding (released to seed later charts), which keeps the guarantee.
+    let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
     let mut offending = vec![false; triangles.len()];
-    let mut keys: Vec<&(i64, i64)> = grid.keys().collect();
-    keys.sort();
-    for key in keys {
-        let list = &grid[key];
-        for (i, &a) in list.iter().enumerate() {
-            for &b in &list[i + 1..] {
-                if !offending[a.max(b)] && overlap(&triangles[a], &triangles[b], epsilon) {
-                    offending[a.max(b)] = true;
+    for (k, t) in triangles.iter().enumerate() {
+        let (a, b) = range(t, cell);
+        'cells: for x in a.x..=b.x {
+            for y in a.y..=b.y {
+                let list = grid.entry((x, y)).or_default();
+                if !offending[k] {
+                    for &other in list.iter() {
+                        if budget == 0 {
+                            offending[k] = true;
+                            break;
+                        }
+                        budget -= 1;
+                        if overlap(&triangles[other], t, epsilon) {
+                            offending[k] = true;
+                            break;
+                        }
+                    }
+                }
+                // A folding member is still an earlier member for later ones; once the budget
+                // is spent, every later member folds untested and the lists no longer matter.
+                list.push(k);
+                if budget == 0 {
+                    offending[k] = true;
+                    break 'cells;
                 }
             }
         }
