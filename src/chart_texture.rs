@@ -356,6 +356,32 @@ mod tests {
     }
 
     #[test]
+    fn more_charts_than_the_limit_take_their_minimum_and_the_search_ends() {
+        // 100 separate 1 m triangles, limit 4 × 4² = 64 texels: no floor fits (each chart
+        // keeps a texel), which the search used to look for forever.
+        let mut p = Vec::new();
+        let mut t = Vec::new();
+        for i in 0..100u32 {
+            let x = 2.0 * i as f64;
+            p.extend([
+                DVec3::new(x, 0.0, 0.0),
+                DVec3::new(x + 1.0, 0.0, 0.0),
+                DVec3::new(x, 0.0, -1.0),
+            ]);
+            t.push([3 * i, 3 * i + 1, 3 * i + 2]);
+        }
+        let scene = Scene::from_triangles(&p, &t, &vec![glam::Vec3::ONE; p.len()]);
+        let charts = build(&scene, &ChartSettings::default());
+        assert_eq!(charts.len(), 100);
+        let (r, cap) = resolutions(&scene, &charts, &TextureSettings::default(), 4, 1);
+        assert!(r.iter().all(|f| f.texels() == 1));
+        assert_eq!(cap.charts_floored, 100);
+        // Within the limit (256 texels), the floor found fits.
+        let (r, _) = resolutions(&scene, &charts, &TextureSettings::default(), 8, 1);
+        assert!(r.iter().map(TexelFrame::texels).sum::<u64>() <= 256);
+    }
+
+    #[test]
     fn texture_density_sets_the_texel_unless_the_scene_cap_applies() {
         // Once per metre: 1024 texels per metre, finer than the 1 cm default.
         let scene = floor_and_wall(1.0);

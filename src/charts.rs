@@ -532,6 +532,7 @@ fn folds(scene: &Scene, members: &[u32], direction: DVec3) -> Vec<usize> {
     // count as folding (released to seed later charts), which keeps the guarantee.
     let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
     let mut offending = vec![false; triangles.len()];
+    let mut tested_by = vec![usize::MAX; triangles.len()];
     for (k, t) in triangles.iter().enumerate() {
         let (a, b) = range(t, cell);
         'cells: for x in a.x..=b.x {
@@ -539,6 +540,11 @@ fn folds(scene: &Scene, members: &[u32], direction: DVec3) -> Vec<usize> {
                 let list = grid.entry((x, y)).or_default();
                 if !offending[k] {
                     for &other in list.iter() {
+                        // A pair sharing several cells is tested once.
+                        if tested_by[other] == k {
+                            continue;
+                        }
+                        tested_by[other] = k;
                         if budget == 0 {
                             offending[k] = true;
                             break;
@@ -1091,5 +1097,99 @@ mod tests {
         assert!(charts.len() >= 2, "{} chart(s)", charts.len());
         assert_no_folds(&s, &charts);
         assert_within_angle(&s, &charts, 45.0);
+    }
+
+    /// Every triangle in exactly one chart.
+    fn assert_partition(scene: &Scene, charts: &[Chart]) {
+        let mut seen = vec![0u32; scene.triangles.len()];
+        for c in charts {
+            for &t in &c.triangles {
+                seen[t as usize] += 1;
+            }
+        }
+        assert!(seen.iter().all(|&n| n == 1));
+    }
+
+    /// k triangles on one edge, third corners along a line in their common plane: each
+    /// overlaps every other.
+    fn coplanar_fan(k: u32) -> Scene {
+        let mut positions = vec![DVec3::ZERO, DVec3::Z];
+        let mut triangles = Vec::new();
+        for i in 0..k {
+            positions.push(DVec3::new(1.0 + i as f64 * 1e-3, 0.0, 0.5));
+            triangles.push([0, 1, 2 + i]);
+        }
+        scene(&positions, &triangles)
+    }
+
+    #[test]
+    fn a_wide_fan_connects_consecutive_triangles_only() {
+        let s = coplanar_fan(1000);
+        let welded = weld(&s);
+        let adjacency = Adjacency::new(&s, &welded);
+        // A chain: 2 (k − 1) entries, not k (k − 1).
+        assert_eq!(adjacency.neighbours.len(), 2 * 999);
+        assert_eq!(adjacency.of(500), &[499, 501]);
+        // A narrow one keeps every pair.
+        let s = coplanar_fan(FAN_ALL_PAIRS as u32);
+        let adjacency = Adjacency::new(&s, &weld(&s));
+        let k = FAN_ALL_PAIRS;
+        assert_eq!(adjacency.neighbours.len(), k * (k - 1));
+    }
+
+    #[test]
+    fn coincident_copies_take_linear_fold_tests() {
+        // Copy 0 is tested by nobody, every later copy stops at its first test (against copy
+        // 0, the first entry of the shared cell): k − 1 tests, not k²/2.
+        let k = 5000u32;
+        let positions = [DVec3::ZERO, DVec3::X, DVec3::Z];
+        let s = scene(&positions, &vec![[0, 2, 1]; k as usize]);
+        let members: Vec<u32> = (0..k).collect();
+        let folding = folds(&s, &members, DVec3::Y);
+        assert_eq!(folding, (1..k as usize).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn stacked_copies_and_fans_give_valid_charts_quickly() {
+        let start = std::time::Instant::now();
+        let positions = [DVec3::ZERO, DVec3::X, DVec3::Z];
+        let copies = scene(&positions, &vec![[0, 2, 1]; 20_000]);
+        let charts = build(&copies, &ChartSettings::default());
+        // No two copies may share a chart: one chart each.
+        assert_eq!(charts.len(), 20_000);
+        assert_partition(&copies, &charts);
+        let fan = coplanar_fan(5000);
+        let charts = build(&fan, &ChartSettings::default());
+        assert_partition(&fan, &charts);
+        assert_no_folds(&fan, &charts);
+        // Quadratic work (the behaviour before the bounds) took minutes at these sizes.
+        assert!(
+            start.elapsed().as_secs_f64() < 20.0,
+            "{:?}",
+            start.elapsed()
+        );
+    }
+
+    #[test]
+    fn slivers_spanning_the_chart_keep_the_fold_grid_small() {
+        // Long thin parallel slivers across the whole chart, none overlapping: each spans
+        // √n cells of the finest grid, which is coarsened; the result is still fold-free and
+        // keeps every sliver (their tests fit the budget).
+        let n = 400u32;
+        let mut positions = Vec::new();
+        let mut triangles = Vec::new();
+        for i in 0..n {
+            let z = i as f64 * 1e-3;
+            let b = positions.len() as u32;
+            positions.extend([
+                DVec3::new(0.0, 0.0, z),
+                DVec3::new(1.0, 0.0, z + 0.9e-3),
+                DVec3::new(1.0, 0.0, z),
+            ]);
+            triangles.push([b, b + 1, b + 2]);
+        }
+        let s = scene(&positions, &triangles);
+        let members: Vec<u32> = (0..n).collect();
+        assert!(folds(&s, &members, DVec3::Y).is_empty());
     }
 }
