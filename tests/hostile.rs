@@ -55,10 +55,10 @@ fn glb(positions: &[[f32; 3]], illuminance: &[[f32; 3]], triangles: &[[u32; 3]])
         ]
     });
     let mut json = serde_json::to_vec(&gltf).unwrap();
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let total = 12 + 8 + json.len() + 8 + bin.len();
