@@ -12,11 +12,11 @@
 //! packs better than arbitrary axes.
 //!
 //! The work stays near-linear in the triangles whatever the geometry (coincident copies,
-//! non-manifold fans, long slivers): a fan wider than [`FAN_ALL_PAIRS`] on one edge is chained
+//! non-manifold fans, long slivers): a fan wider than `FAN_ALL_PAIRS` on one edge is chained
 //! rather than fully connected; a member's fold tests stop at its first overlap, and a chart
-//! takes at most [`FOLD_TESTS_PER_MEMBER`] per member (past them the untested members count as
-//! folding, and seed later charts); a triangle released [`MAX_RELEASES`] times is only seeded,
-//! never grown into again; step 4 gives up after [`MAX_TRIM_ROUNDS`] rounds, leaving the seed
+//! takes at most `FOLD_TESTS_PER_MEMBER` per member (past them the untested members count as
+//! folding, and seed later charts); a triangle released `MAX_RELEASES` times is only seeded,
+//! never grown into again; step 4 gives up after `MAX_TRIM_ROUNDS` rounds, leaving the seed
 //! alone. None of these bounds is reached by an ordinary scene (the samples' charts are
 //! unchanged by them).
 //!
