@@ -97,21 +97,40 @@ pub fn resolutions(
     };
     let mut floor = None;
     if total(0.0) > limit {
-        let lo = wanted.iter().copied().fold(f64::INFINITY, f64::min);
-        let mut hi = lo;
-        while total(hi) > limit {
-            hi *= 2.0;
-        }
-        // `lo` fails: a floor under every chart's texel changes nothing.
-        let found = search::bisect(
-            lo,
-            (hi, ()),
-            search::Split::Linear,
-            60,
-            |_, _| false,
-            |f| (total(f) <= limit).then_some(()),
-        );
-        floor = Some(found.at);
+        let lo = wanted
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min)
+            .max(f64::MIN_POSITIVE);
+        // Every chart keeps at least one texel: at a floor of the largest chart side each has
+        // exactly one, the smallest total there is. More charts than the limit fit under no
+        // floor; every chart then takes its minimum and stage 4 reports the scene over the
+        // atlas budget (without this, the doubling below never ended).
+        let largest = charts
+            .iter()
+            .map(|c| c.rect.size().max_element())
+            .fold(0.0f64, f64::max)
+            .max(lo);
+        floor = Some(if charts.len() as u64 > limit {
+            largest
+        } else {
+            // Ends by `largest` at the latest, where the total is the chart count.
+            let mut hi = lo;
+            while hi < largest && total(hi) > limit {
+                hi *= 2.0;
+            }
+            let hi = if total(hi) > limit { largest } else { hi };
+            // `lo` fails: a floor under every chart's texel changes nothing.
+            search::bisect(
+                lo,
+                (hi, ()),
+                search::Split::Linear,
+                60,
+                |_, _| false,
+                |f| (total(f) <= limit).then_some(()),
+            )
+            .at
+        });
     }
     let f = floor.unwrap_or(0.0);
     let resolutions = charts
@@ -334,6 +353,32 @@ mod tests {
         scene.triangles[0].material = MaterialId(1);
         scene.triangles[1].material = MaterialId(1);
         scene
+    }
+
+    #[test]
+    fn more_charts_than_the_limit_take_their_minimum_and_the_search_ends() {
+        // 100 separate 1 m triangles, limit 4 × 4² = 64 texels: no floor fits (each chart
+        // keeps a texel), which the search used to look for forever.
+        let mut p = Vec::new();
+        let mut t = Vec::new();
+        for i in 0..100u32 {
+            let x = 2.0 * i as f64;
+            p.extend([
+                DVec3::new(x, 0.0, 0.0),
+                DVec3::new(x + 1.0, 0.0, 0.0),
+                DVec3::new(x, 0.0, -1.0),
+            ]);
+            t.push([3 * i, 3 * i + 1, 3 * i + 2]);
+        }
+        let scene = Scene::from_triangles(&p, &t, &vec![glam::Vec3::ONE; p.len()]);
+        let charts = build(&scene, &ChartSettings::default());
+        assert_eq!(charts.len(), 100);
+        let (r, cap) = resolutions(&scene, &charts, &TextureSettings::default(), 4, 1);
+        assert!(r.iter().all(|f| f.texels() == 1));
+        assert_eq!(cap.charts_floored, 100);
+        // Within the limit (256 texels), the floor found fits.
+        let (r, _) = resolutions(&scene, &charts, &TextureSettings::default(), 8, 1);
+        assert!(r.iter().map(TexelFrame::texels).sum::<u64>() <= 256);
     }
 
     #[test]

@@ -11,6 +11,15 @@
 //! plane, the axes of the smallest bounding rectangle (rotating calipers on the convex hull), which
 //! packs better than arbitrary axes.
 //!
+//! The work stays near-linear in the triangles whatever the geometry (coincident copies,
+//! non-manifold fans, long slivers): a fan wider than `FAN_ALL_PAIRS` on one edge is chained
+//! rather than fully connected; a member's fold tests stop at its first overlap, and a chart
+//! takes at most `FOLD_TESTS_PER_MEMBER` per member (past them the untested members count as
+//! folding, and seed later charts); a triangle released `MAX_RELEASES` times is only seeded,
+//! never grown into again; step 4 gives up after `MAX_TRIM_ROUNDS` rounds, leaving the seed
+//! alone. None of these bounds is reached by an ordinary scene (the samples' charts are
+//! unchanged by them).
+//!
 //! A chart too large for one atlas is cut into tiles in its plane ([`tile`]): rectangles of the
 //! chart's rectangle, each a chart of its own. A triangle crossing a tile border belongs to every
 //! tile it overlaps; each tile's texture covers only its rectangle, and the writers clip such
@@ -145,6 +154,7 @@ pub fn build(scene: &Scene, settings: &ChartSettings) -> Vec<Chart> {
             .then(a.cmp(&b))
     });
     let mut owner = vec![UNASSIGNED; scene.triangles.len()];
+    let mut releases = vec![0u8; scene.triangles.len()];
     let mut members_of: Vec<Vec<u32>> = Vec::new();
     loop {
         let mut grew = false;
@@ -154,7 +164,14 @@ pub fn build(scene: &Scene, settings: &ChartSettings) -> Vec<Chart> {
             }
             let id = members_of.len() as u32;
             let members = grow(
-                scene, &geometry, &adjacency, &mut owner, seed, id, cos_limit,
+                scene,
+                &geometry,
+                &adjacency,
+                &mut owner,
+                &mut releases,
+                seed,
+                id,
+                cos_limit,
             );
             members_of.push(members);
             grew = true;
@@ -184,6 +201,24 @@ pub fn build(scene: &Scene, settings: &ChartSettings) -> Vec<Chart> {
         })
         .collect()
 }
+
+/// Edges shared by at most this many triangles connect every pair of them; wider fans connect
+/// consecutive ones only. Ordinary non-manifold edges (a few sheets meeting) keep every pair.
+const FAN_ALL_PAIRS: usize = 8;
+/// A triangle step 4 has released this many times is no longer admitted by growth, only
+/// seeded: without it, k stacked copies are each grown into and released by k charts (k²).
+const MAX_RELEASES: u8 = 4;
+/// Step 4's rounds per chart; past them the chart is its seed alone (always valid: one
+/// triangle is within the angle of its own normal and cannot fold), the rest seeds later.
+const MAX_TRIM_ROUNDS: u32 = 32;
+/// Fold tests a chart of m members may take: FOLD_TESTS_PER_MEMBER · m + FOLD_TESTS_BASE.
+/// Past them the members not yet tested count as folding (are released), so a chart of long
+/// slivers or coincident sheets costs linear time; ordinary charts take a few tests per member.
+const FOLD_TESTS_PER_MEMBER: usize = 64;
+const FOLD_TESTS_BASE: usize = 4096;
+/// The fold grid holds at most this many cell entries per member: a grid too fine for long
+/// slivers (each spanning many cells) is coarsened until it does.
+const FOLD_CELLS_PER_MEMBER: u64 = 16;
 
 const UNASSIGNED: u32 = u32::MAX;
 /// Marks triangles a chart is still deciding about.
@@ -260,7 +295,9 @@ fn weld(scene: &Scene) -> Vec<u32> {
     rep
 }
 
-/// Step 2 - triangles sharing a welded edge (all of them, on non-manifold edges), as CSR lists.
+/// Step 2 - triangles sharing a welded edge, as CSR lists: all of them on an edge of at most
+/// [`FAN_ALL_PAIRS`] triangles, consecutive ones (by index) on a wider fan, so the lists stay
+/// linear in the triangles whatever the fans.
 struct Adjacency {
     offsets: Vec<u32>,
     neighbours: Vec<u32>,
@@ -283,11 +320,22 @@ impl Adjacency {
         edges.par_sort_unstable();
         let mut pairs: Vec<(u32, u32)> = Vec::new();
         for group in edges.chunk_by(|a, b| a.0 == b.0) {
-            for (i, a) in group.iter().enumerate() {
-                for b in &group[i + 1..] {
-                    if a.1 != b.1 {
-                        pairs.push((a.1, b.1));
-                        pairs.push((b.1, a.1));
+            if group.len() <= FAN_ALL_PAIRS {
+                for (i, a) in group.iter().enumerate() {
+                    for b in &group[i + 1..] {
+                        if a.1 != b.1 {
+                            pairs.push((a.1, b.1));
+                            pairs.push((b.1, a.1));
+                        }
+                    }
+                }
+            } else {
+                // A wide fan (k coincident copies, or k sheets on one edge) would give k² pairs:
+                // a chain in triangle order keeps the fan connected with 2(k − 1).
+                for w in group.windows(2) {
+                    if w[0].1 != w[1].1 {
+                        pairs.push((w[0].1, w[1].1));
+                        pairs.push((w[1].1, w[0].1));
                     }
                 }
             }
@@ -313,11 +361,14 @@ impl Adjacency {
 }
 
 /// Steps 3 and 4 for one seed: grows, then trims until the chart meets its guarantees.
+/// `releases` counts, per triangle, how often step 4 gave it up ([`MAX_RELEASES`]).
+#[allow(clippy::too_many_arguments)]
 fn grow(
     scene: &Scene,
     geometry: &Geometry,
     adjacency: &Adjacency,
     owner: &mut [u32],
+    releases: &mut [u8],
     seed: u32,
     id: u32,
     cos_limit: f64,
@@ -332,7 +383,10 @@ fn grow(
         next += 1;
         for &n in adjacency.of(t) {
             let ni = n as usize;
-            if owner[ni] != UNASSIGNED || scene.triangles[ni].material != material {
+            if owner[ni] != UNASSIGNED
+                || releases[ni] >= MAX_RELEASES
+                || scene.triangles[ni].material != material
+            {
                 continue;
             }
             let candidate = direction + geometry.normal[ni] * geometry.area[ni];
@@ -346,7 +400,18 @@ fn grow(
 
     // Step 4 - the final direction may have drifted from early members, and the projection may
     // fold: drop offenders, keep the connected part with the seed, release the rest.
+    let mut rounds = 0;
     loop {
+        if rounds == MAX_TRIM_ROUNDS {
+            for &t in &members {
+                owner[t as usize] = UNASSIGNED;
+                releases[t as usize] = releases[t as usize].saturating_add(1);
+            }
+            owner[seed as usize] = PENDING;
+            members = vec![seed];
+            break;
+        }
+        rounds += 1;
         let direction = mean_normal(geometry, &members);
         let mut drop: Vec<bool> = members
             .iter()
@@ -371,11 +436,16 @@ fn grow(
             }
         }
         let connected = component(adjacency, owner, &kept, seed);
-        for &t in &kept {
+        for &t in &members {
             owner[t as usize] = UNASSIGNED;
         }
         for &t in &connected {
             owner[t as usize] = PENDING;
+        }
+        for &t in &members {
+            if owner[t as usize] == UNASSIGNED {
+                releases[t as usize] = releases[t as usize].saturating_add(1);
+            }
         }
         members = connected;
     }
@@ -441,33 +511,66 @@ fn folds(scene: &Scene, members: &[u32], direction: DVec3) -> Vec<usize> {
     }
     let extent = (hi - lo).max_element().max(1e-12);
     // A grid with about one triangle per cell; pairs are tested only within shared cells.
-    let cells = (triangles.len() as f64).sqrt().ceil().clamp(1.0, 2048.0);
-    let cell = extent / cells;
-    let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
-    let range = |t: &[DVec2; 3]| {
+    let mut cells = (triangles.len() as f64).sqrt().ceil().clamp(1.0, 2048.0);
+    let range = |t: &[DVec2; 3], cell: f64| {
         let a = t[0].min(t[1]).min(t[2]);
         let b = t[0].max(t[1]).max(t[2]);
         let q = |p: DVec2| ((p - lo) / cell).floor().as_i64vec2();
         (q(a), q(b))
     };
-    for (k, t) in triangles.iter().enumerate() {
-        let (a, b) = range(t);
-        for x in a.x..=b.x {
-            for y in a.y..=b.y {
-                grid.entry((x, y)).or_default().push(k);
-            }
-        }
+    let entries = |cell: f64| -> u64 {
+        triangles
+            .iter()
+            .map(|t| {
+                let (a, b) = range(t, cell);
+                (b.x - a.x + 1) as u64 * (b.y - a.y + 1) as u64
+            })
+            .sum()
+    };
+    // Long slivers span many cells each: coarsen until the entries are linear in the members.
+    let max_entries = FOLD_CELLS_PER_MEMBER * triangles.len() as u64;
+    while cells > 1.0 && entries(extent / cells) > max_entries {
+        cells = (cells / 2.0).floor().max(1.0);
     }
+    let cell = extent / cells;
     let epsilon = extent * 1e-9;
+    let mut budget = FOLD_TESTS_PER_MEMBER * triangles.len() + FOLD_TESTS_BASE;
+    // A member folds when it overlaps any earlier member in a shared cell. Members are visited
+    // in order, each cell listing the earlier ones, and a member's tests stop at its first
+    // overlap: k coincident copies cost k tests, not k². Past the budget, the members left
+    // count as folding (released to seed later charts), which keeps the guarantee.
+    let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
     let mut offending = vec![false; triangles.len()];
-    let mut keys: Vec<&(i64, i64)> = grid.keys().collect();
-    keys.sort();
-    for key in keys {
-        let list = &grid[key];
-        for (i, &a) in list.iter().enumerate() {
-            for &b in &list[i + 1..] {
-                if !offending[a.max(b)] && overlap(&triangles[a], &triangles[b], epsilon) {
-                    offending[a.max(b)] = true;
+    let mut tested_by = vec![usize::MAX; triangles.len()];
+    for (k, t) in triangles.iter().enumerate() {
+        let (a, b) = range(t, cell);
+        'cells: for x in a.x..=b.x {
+            for y in a.y..=b.y {
+                let list = grid.entry((x, y)).or_default();
+                if !offending[k] {
+                    for &other in list.iter() {
+                        // A pair sharing several cells is tested once.
+                        if tested_by[other] == k {
+                            continue;
+                        }
+                        tested_by[other] = k;
+                        if budget == 0 {
+                            offending[k] = true;
+                            break;
+                        }
+                        budget -= 1;
+                        if overlap(&triangles[other], t, epsilon) {
+                            offending[k] = true;
+                            break;
+                        }
+                    }
+                }
+                // A folding member is still an earlier member for later ones; once the budget
+                // is spent, every later member folds untested and the lists no longer matter.
+                list.push(k);
+                if budget == 0 {
+                    offending[k] = true;
+                    break 'cells;
                 }
             }
         }
@@ -1003,5 +1106,99 @@ mod tests {
         assert!(charts.len() >= 2, "{} chart(s)", charts.len());
         assert_no_folds(&s, &charts);
         assert_within_angle(&s, &charts, 45.0);
+    }
+
+    /// Every triangle in exactly one chart.
+    fn assert_partition(scene: &Scene, charts: &[Chart]) {
+        let mut seen = vec![0u32; scene.triangles.len()];
+        for c in charts {
+            for &t in &c.triangles {
+                seen[t as usize] += 1;
+            }
+        }
+        assert!(seen.iter().all(|&n| n == 1));
+    }
+
+    /// k triangles on one edge, third corners along a line in their common plane: each
+    /// overlaps every other.
+    fn coplanar_fan(k: u32) -> Scene {
+        let mut positions = vec![DVec3::ZERO, DVec3::Z];
+        let mut triangles = Vec::new();
+        for i in 0..k {
+            positions.push(DVec3::new(1.0 + i as f64 * 1e-3, 0.0, 0.5));
+            triangles.push([0, 1, 2 + i]);
+        }
+        scene(&positions, &triangles)
+    }
+
+    #[test]
+    fn a_wide_fan_connects_consecutive_triangles_only() {
+        let s = coplanar_fan(1000);
+        let welded = weld(&s);
+        let adjacency = Adjacency::new(&s, &welded);
+        // A chain: 2 (k − 1) entries, not k (k − 1).
+        assert_eq!(adjacency.neighbours.len(), 2 * 999);
+        assert_eq!(adjacency.of(500), &[499, 501]);
+        // A narrow one keeps every pair.
+        let s = coplanar_fan(FAN_ALL_PAIRS as u32);
+        let adjacency = Adjacency::new(&s, &weld(&s));
+        let k = FAN_ALL_PAIRS;
+        assert_eq!(adjacency.neighbours.len(), k * (k - 1));
+    }
+
+    #[test]
+    fn coincident_copies_take_linear_fold_tests() {
+        // Copy 0 is tested by nobody, every later copy stops at its first test (against copy
+        // 0, the first entry of the shared cell): k − 1 tests, not k²/2.
+        let k = 5000u32;
+        let positions = [DVec3::ZERO, DVec3::X, DVec3::Z];
+        let s = scene(&positions, &vec![[0, 2, 1]; k as usize]);
+        let members: Vec<u32> = (0..k).collect();
+        let folding = folds(&s, &members, DVec3::Y);
+        assert_eq!(folding, (1..k as usize).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn stacked_copies_and_fans_give_valid_charts_quickly() {
+        let start = std::time::Instant::now();
+        let positions = [DVec3::ZERO, DVec3::X, DVec3::Z];
+        let copies = scene(&positions, &vec![[0, 2, 1]; 20_000]);
+        let charts = build(&copies, &ChartSettings::default());
+        // No two copies may share a chart: one chart each.
+        assert_eq!(charts.len(), 20_000);
+        assert_partition(&copies, &charts);
+        let fan = coplanar_fan(5000);
+        let charts = build(&fan, &ChartSettings::default());
+        assert_partition(&fan, &charts);
+        assert_no_folds(&fan, &charts);
+        // Quadratic work (the behaviour before the bounds) took minutes at these sizes.
+        assert!(
+            start.elapsed().as_secs_f64() < 20.0,
+            "{:?}",
+            start.elapsed()
+        );
+    }
+
+    #[test]
+    fn slivers_spanning_the_chart_keep_the_fold_grid_small() {
+        // Long thin parallel slivers across the whole chart, none overlapping: each spans
+        // √n cells of the finest grid, which is coarsened; the result is still fold-free and
+        // keeps every sliver (their tests fit the budget).
+        let n = 400u32;
+        let mut positions = Vec::new();
+        let mut triangles = Vec::new();
+        for i in 0..n {
+            let z = i as f64 * 1e-3;
+            let b = positions.len() as u32;
+            positions.extend([
+                DVec3::new(0.0, 0.0, z),
+                DVec3::new(1.0, 0.0, z + 0.9e-3),
+                DVec3::new(1.0, 0.0, z),
+            ]);
+            triangles.push([b, b + 1, b + 2]);
+        }
+        let s = scene(&positions, &triangles);
+        let members: Vec<u32> = (0..n).collect();
+        assert!(folds(&s, &members, DVec3::Y).is_empty());
     }
 }
