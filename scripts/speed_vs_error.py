@@ -35,7 +35,7 @@ METHODS = {
 def bake(binary, scene, out, atlases, size, flags):
     start = time.perf_counter()
     result = subprocess.run(
-        [binary, "bake", scene, "-o", out, "--atlases", str(atlases), "--atlas-size", str(size)]
+        [binary, "bake", scene, "-o", out, "--force", "--atlases", str(atlases), "--atlas-size", str(size)]
         + flags,
         capture_output=True, text=True)
     seconds = time.perf_counter() - start

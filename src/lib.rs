@@ -28,6 +28,7 @@ pub mod layout;
 pub mod mask;
 pub mod metrics;
 pub mod mipmap;
+pub mod outdir;
 pub mod output;
 pub mod pack;
 pub mod raster;

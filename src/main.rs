@@ -216,12 +216,16 @@ enum Command {
     Bake {
         /// Input .gltf or .glb file.
         input: PathBuf,
-        /// Output folder (created if missing); receives report.json.
+        /// Output folder (created if missing), replaced as a whole once the bake is written.
         #[arg(short, long)]
         output: PathBuf,
         /// Print a line per stage.
         #[arg(short, long)]
         verbose: bool,
+        /// Bake into a folder that holds files other than an earlier bake's: replace only
+        /// lumatlas's outputs there and keep everything else.
+        #[arg(long)]
+        force: bool,
         #[command(flatten)]
         input_args: InputArgs,
         #[command(flatten)]
@@ -320,38 +324,35 @@ fn atlas_file(prefix: &str, id: AtlasId, extension: &str) -> String {
     format!("{prefix}_{:02}.{extension}", id.0)
 }
 
-fn write_failure(path: &Path, e: impl std::fmt::Display) -> BakeError {
-    BakeError::Write {
-        path: path.to_path_buf(),
-        message: e.to_string(),
+/// A writer's error as the bake's: the writer's message already names the path, so only its
+/// cause is kept (else "cannot write X: cannot write X: ...").
+fn write_failure(path: &Path, e: lumatlas::write::WriteError) -> BakeError {
+    match e {
+        lumatlas::write::WriteError::Io { path, source } => BakeError::Write {
+            path,
+            message: source.to_string(),
+        },
+        lumatlas::write::WriteError::Encode(message) => BakeError::Write {
+            path: path.to_path_buf(),
+            message,
+        },
     }
 }
 
-fn bake(input: &Path, output: &Path, verbose: bool, settings: &Settings) -> Result<(), Failure> {
-    let caller = |what: &str, e: std::io::Error| Failure {
-        kind: ErrorKind::Caller,
-        message: format!(
-            "cannot write {}: {e}",
-            Path::new(output).join(what).display()
-        ),
-    };
-    std::fs::create_dir_all(output).map_err(|e| caller("", e))?;
-    // The input is never overwritten: its folder may hold the names lumatlas writes.
-    let folder = input
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    if let (Ok(a), Ok(b)) = (folder.canonicalize(), output.canonicalize()) {
-        if a == b {
-            return Err(Failure {
-                kind: ErrorKind::Caller,
-                message: format!(
-                    "the output folder {} is the input's folder; choose another so the input is never overwritten",
-                    output.display()
-                ),
-            });
-        }
-    }
+/// Bakes `input` into `target` as one unit: every check that needs no work (the input is a
+/// regular file, the output location is usable) comes first, the files are written into a
+/// staging folder, and [`lumatlas::outdir::Staging::commit`] moves them into place only once all
+/// are written. A failure drops the staging folder and leaves `target` as it was.
+fn bake(
+    input: &Path,
+    target: &Path,
+    verbose: bool,
+    force: bool,
+    settings: &Settings,
+) -> Result<(), Failure> {
+    lumatlas::scene::read::check_input(input).map_err(|e| (e.kind(), e))?;
+    let staging = lumatlas::outdir::prepare(target, input, force).map_err(|e| (e.kind(), e))?;
+    let output = staging.dir();
     let observer = Verbose {
         on: verbose,
         bar: std::sync::OnceLock::new(),
@@ -420,8 +421,16 @@ fn bake(input: &Path, output: &Path, verbose: bool, settings: &Settings) -> Resu
     let mut report = lumatlas::report::build(input, &scene, &baked, &atlases, timings);
     report.triangles_out = mesh.triangle_count();
     report.lightmap = lightmap_report;
+    report.files = staging.written().map_err(|e| (e.kind(), e))?;
+    report.files.push(lumatlas::outdir::REPORT.to_string());
+    report.files.sort();
     lumatlas::report::write(output, &report).map_err(|e| (ErrorKind::Caller, e))?;
-    observer.line(&format!("report: {}", output.join("report.json").display()));
+    let target = staging.target().to_path_buf();
+    staging.commit().map_err(|e| (e.kind(), e))?;
+    observer.line(&format!(
+        "report: {}",
+        target.join(lumatlas::outdir::REPORT).display()
+    ));
     Ok(())
 }
 
@@ -502,11 +511,12 @@ fn run(cli: Cli) -> Result<(), Failure> {
             input,
             output,
             verbose,
+            force,
             input_args,
             bake_args,
         } => {
             let settings = bake_args.settings(input_args.options())?;
-            bake(&input, &output, verbose, &settings)
+            bake(&input, &output, verbose, force, &settings)
         }
         Command::Inspect { input, input_args } => {
             let settings = Settings {

@@ -94,6 +94,9 @@ pub struct Report {
     pub peak_rss_bytes: u64,
     /// Peak resident memory per stage, bytes.
     pub peak_rss_bytes_by_stage: BTreeMap<String, u64>,
+    /// Every file the bake wrote into the output folder, this report included, sorted: how a
+    /// re-bake recognises the folder as an earlier bake's and replaces it as a whole.
+    pub files: Vec<String>,
 }
 
 /// Builds the report of a bake; `files` names the atlas images, in atlas order.
@@ -187,6 +190,7 @@ pub fn build(
             .max()
             .unwrap_or(0),
         peak_rss_bytes_by_stage: baked.peak_rss_bytes.clone(),
+        files: Vec::new(),
     }
 }
 

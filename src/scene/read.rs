@@ -50,10 +50,9 @@ impl Default for LoadOptions {
     }
 }
 
-/// Loads a glTF or GLB file into a [`Scene`].
-pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
-    // Step 1 - parse the document and resolve its buffers. Only a regular file: reading a
-    // FIFO or a device would block or never end.
+/// Checks that `path` names a regular file, as [`load`] does first (the bake checks it before
+/// touching the output folder).
+pub fn check_input(path: &Path) -> Result<(), LoadError> {
     let io = |source| LoadError::Io {
         path: path.to_path_buf(),
         source,
@@ -63,6 +62,18 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
             std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a regular file");
         return Err(io(not_a_file));
     }
+    Ok(())
+}
+
+/// Loads a glTF or GLB file into a [`Scene`].
+pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
+    // Step 1 - parse the document and resolve its buffers. Only a regular file: reading a
+    // FIFO or a device would block or never end.
+    check_input(path)?;
+    let io = |source| LoadError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
     let bytes = std::fs::read(path).map_err(io)?;
     let parse_error = |source| LoadError::Parse {
         path: path.to_path_buf(),
