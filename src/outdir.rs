@@ -401,4 +401,30 @@ mod tests {
         }
         assert!(is_output_name("scene.gltf.partial"));
     }
+
+    /// A pid no process has: above Linux's largest `pid_max` (2^22).
+    const DEAD: u32 = 99_999_999;
+
+    #[test]
+    fn a_run_killed_between_the_renames_is_undone_by_the_next() {
+        let parent = std::env::temp_dir().join(format!("lumatlas-outdir-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&parent);
+        let target = parent.join("out");
+        // Killed after moving the earlier bake aside, before renaming its staging folder in.
+        let old = old_name(&target, DEAD);
+        std::fs::create_dir_all(&old).unwrap();
+        std::fs::write(old.join(REPORT), r#"{"files": ["report.json"]}"#).unwrap();
+        let staged = parent.join(format!("{}{DEAD}", staging_prefix(&target)));
+        std::fs::create_dir_all(&staged).unwrap();
+        std::fs::write(staged.join("atlas_00.png"), "half").unwrap();
+
+        let unit = prepare(&target, Path::new("elsewhere/in.glb"), false).unwrap();
+        assert!(matches!(unit.plan, Plan::Replace), "{:?}", unit.plan);
+        assert!(target.join(REPORT).is_file());
+        assert!(!old.exists() && !staged.exists());
+        drop(unit);
+        let left: Vec<String> = entries(&parent).unwrap();
+        assert_eq!(left, ["out"]);
+        std::fs::remove_dir_all(&parent).unwrap();
+    }
 }
