@@ -320,6 +320,9 @@ impl Staging {
                 std::fs::rename(&self.staging, &self.target).map_err(io(&self.target))?
             }
             Plan::Replace => {
+                // Checked again: a file put there during the bake must not be removed with the
+                // earlier bake.
+                plan_existing(&self.target, false)?;
                 // Two renames (std has no atomic exchange, and lumatlas has no unsafe code):
                 // between them OUTDIR is absent for an instant and the earlier bake waits under
                 // a hidden name, which the next run puts back if this one is killed there.
@@ -404,6 +407,23 @@ mod tests {
 
     /// A pid no process has: above Linux's largest `pid_max` (2^22).
     const DEAD: u32 = 99_999_999;
+
+    #[test]
+    fn a_file_added_during_the_bake_stops_the_replacement() {
+        let parent = std::env::temp_dir().join(format!("lumatlas-added-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&parent);
+        let target = parent.join("out");
+        std::fs::create_dir_all(&target).unwrap();
+        std::fs::write(target.join(REPORT), r#"{"files": ["report.json"]}"#).unwrap();
+        let unit = prepare(&target, Path::new("elsewhere/in.glb"), false).unwrap();
+        std::fs::write(unit.dir().join(REPORT), "{}").unwrap();
+        std::fs::write(target.join("notes.txt"), "mine").unwrap();
+        let error = unit.commit().unwrap_err();
+        assert!(matches!(error, OutdirError::Foreign { .. }), "{error}");
+        assert_eq!(entries(&target).unwrap(), ["notes.txt", REPORT]);
+        assert_eq!(entries(&parent).unwrap(), ["out"]);
+        std::fs::remove_dir_all(&parent).unwrap();
+    }
 
     #[test]
     fn a_run_killed_between_the_renames_is_undone_by_the_next() {
