@@ -127,6 +127,7 @@ pub fn build(
         ("nan_illuminance", w.nan_illuminance),
         ("inf_illuminance", w.inf_illuminance),
         ("negative_illuminance", w.negative_illuminance),
+        ("clamped_illuminance", w.clamped_illuminance),
         ("computed_normals", w.computed_normals),
         ("non_triangle_primitives", w.non_triangle_primitives),
         ("missing_illuminance_zeroed", w.missing_illuminance_zeroed),

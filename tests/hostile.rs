@@ -147,6 +147,19 @@ fn assert_finite_outputs(out: &Path, outcome: &Outcome) {
         }
     }
     assert!(files > 0, "no outputs in {}", out.display());
+    // The VRML scene as text: every number finite, and no NaN or infinity spelled out as a
+    // value (Rust prints them "NaN", "inf", "-inf").
+    let wrl = std::fs::read_to_string(out.join("scene.wrl")).unwrap();
+    for token in wrl.split(|c: char| c.is_whitespace() || ",[]{}".contains(c)) {
+        let bare = token.trim_start_matches(['-', '+']).to_ascii_lowercase();
+        assert!(
+            !matches!(bare.as_str(), "nan" | "inf" | "infinity"),
+            "scene.wrl holds {token}"
+        );
+        if let Ok(f) = token.parse::<f64>() {
+            assert!(f.is_finite(), "scene.wrl holds {token}");
+        }
+    }
 }
 
 /// Removes a passed case's folder (a failed one stays for a look).
@@ -265,5 +278,34 @@ fn more_charts_than_texels_is_over_budget() {
     );
     assert_eq!(outcome.code, 3, "{}", outcome.stderr);
     eprintln!("2,000 separate triangles in 16²: {:.2} s", outcome.seconds);
+    clean(&dir);
+}
+
+/// Illuminance near f32's largest value under Reinhard: f32 arithmetic gave NaN, so black texels.
+#[test]
+fn reinhard_on_the_largest_illuminance_is_white_not_black() {
+    let dir = folder("reinhard_max");
+    let input = dir.join("in.glb");
+    let positions = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 0.0, 1.0],
+        [0.0, 0.0, 1.0],
+    ];
+    let light = vec![[3.4e38, 3.4e38, 3.4e38]; 4];
+    std::fs::write(&input, glb(&positions, &light, &[[0, 2, 1], [0, 3, 2]])).unwrap();
+    let out = dir.join("out");
+    let outcome = bake(
+        &input,
+        &out,
+        &["--tonemap", "reinhard", "--quantity", "illuminance"],
+    );
+    assert_finite_outputs(&out, &outcome);
+    let atlas = image::open(out.join("atlas_00.png")).unwrap().to_rgb8();
+    let dark = atlas
+        .pixels()
+        .filter(|p| p.0.iter().any(|&c| c < 250))
+        .count();
+    assert_eq!(dark, 0, "{dark} texels below white");
     clean(&dir);
 }

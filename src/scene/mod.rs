@@ -10,7 +10,8 @@
 //! Later stages rely on these and never re-check them:
 //! - every position, normal, texture coordinate and illuminance value is finite;
 //! - every normal has unit length;
-//! - illuminance is non-negative (lux, RGB; a SCALAR input is copied to all three channels);
+//! - illuminance is non-negative and at most [`read::MAX_ILLUMINANCE`] (lux, RGB; a SCALAR
+//!   input is copied to all three channels);
 //! - every triangle's indices are in range, its three vertices are distinct, its area is not
 //!   degenerate, and its winding is counter-clockwise seen from its front (the glTF rule, with
 //!   mirroring node transforms already compensated);
@@ -173,6 +174,8 @@ pub struct Warnings {
     pub inf_illuminance: usize,
     /// Negative illuminance components; set to 0.
     pub negative_illuminance: usize,
+    /// Illuminance components above [`read::MAX_ILLUMINANCE`]; clamped to it.
+    pub clamped_illuminance: usize,
     /// Vertex normals missing, zero or non-finite, computed from the triangles instead.
     pub computed_normals: usize,
     /// Primitives of points or lines; skipped.
@@ -207,6 +210,10 @@ impl Warnings {
             (
                 self.negative_illuminance,
                 "negative illuminance values set to 0",
+            ),
+            (
+                self.clamped_illuminance,
+                "illuminance values above 1e20 lux clamped",
             ),
             (
                 self.computed_normals,

@@ -874,10 +874,18 @@ fn sanitise_illuminance(values: &mut [Vec3], warnings: &mut Warnings) {
             } else if *c < 0.0 {
                 warnings.negative_illuminance += 1;
                 *c = 0.0;
+            } else if *c > MAX_ILLUMINANCE {
+                warnings.clamped_illuminance += 1;
+                *c = MAX_ILLUMINANCE;
             }
         }
     }
 }
+
+/// Largest illuminance kept, lux (sunlight is about 10⁵): the stages sum and weight values in
+/// f32, and sums of values near f32's largest overflow to infinity (3.4·10³⁸ lux baked black
+/// texels). Larger values are clamped and counted.
+pub const MAX_ILLUMINANCE: f32 = 1e20;
 
 fn expect_layout(
     accessor: &gltf::Accessor,
