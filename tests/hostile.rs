@@ -134,13 +134,35 @@ fn assert_finite_outputs(out: &Path, outcome: &Outcome) {
     for entry in std::fs::read_dir(out).unwrap() {
         let path = entry.unwrap().path();
         files += 1;
-        if path.extension().is_some_and(|e| e == "glb") {
-            let bytes = std::fs::read(&path).unwrap();
-            let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
-            let bin = &bytes[20 + json_len + 8..];
-            // Every 4-byte word of the mesh's binary chunk read as f32 (indices read as tiny
-            // denormals or zero, which are finite too).
-            for w in bin.chunks_exact(4) {
+        let bytes = std::fs::read(&path).unwrap();
+        let beside: Vec<u8>;
+        // The mesh's float data: each FLOAT accessor's bufferView of the binary buffer (the
+        // GLB's BIN chunk, or scene.bin beside scene.gltf), read as f32.
+        let (json, bin): (serde_json::Value, &[u8]) =
+            if path.extension().is_some_and(|e| e == "glb") {
+                let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+                let json = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
+                (json, &bytes[20 + json_len + 8..])
+            } else if path.extension().is_some_and(|e| e == "gltf") {
+                let json: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+                beside = std::fs::read(out.join("scene.bin")).unwrap();
+                (json, &beside[..])
+            } else {
+                continue;
+            };
+        let views = json["bufferViews"].as_array().unwrap();
+        let floats = json["accessors"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|a| a["componentType"] == 5126);
+        for accessor in floats {
+            let view = &views[accessor["bufferView"].as_u64().unwrap() as usize];
+            let start = view["byteOffset"].as_u64().unwrap_or(0) as usize
+                + accessor["byteOffset"].as_u64().unwrap_or(0) as usize;
+            let end = view["byteOffset"].as_u64().unwrap_or(0) as usize
+                + view["byteLength"].as_u64().unwrap() as usize;
+            for w in bin[start..end].chunks_exact(4) {
                 let f = f32::from_le_bytes(w.try_into().unwrap());
                 assert!(f.is_finite(), "{} holds {f}", path.display());
             }
