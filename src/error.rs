@@ -101,6 +101,10 @@ pub enum LoadError {
     },
     #[error("{path}: not a valid glTF 2.0 file: {source}")]
     Parse { path: PathBuf, source: gltf::Error },
+    #[error(
+        "{path}: not a valid glTF 2.0 file: its GLB header declares a length of {length} bytes, less than the 12-byte header"
+    )]
+    GlbLength { path: PathBuf, length: u32 },
     #[error("{path}: {what} uri \"{uri}\" refused: {reason}")]
     UriRefused {
         path: PathBuf,

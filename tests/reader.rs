@@ -555,6 +555,11 @@ const BAD: &[(&str, ErrorKind, &[&str])] = &[
         &["image 0: it has a bufferView but no mimeType"],
     ),
     (
+        "glb_length_below_header.glb",
+        ErrorKind::InvalidInput,
+        &["not a valid glTF 2.0 file", "declares a length of 11 bytes"],
+    ),
+    (
         "quantization_required.gltf",
         ErrorKind::Unsupported,
         &["requires the glTF extension KHR_mesh_quantization"],

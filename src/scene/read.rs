@@ -304,6 +304,18 @@ fn raw_json(path: &Path, bytes: &[u8]) -> Result<serde_json::Value, LoadError> {
         source,
     };
     let json_bytes = if bytes.starts_with(b"glTF") {
+        // gltf 1.4 subtracts the 12-byte header from the declared length unchecked (an
+        // overflow panic with debug assertions, found by fuzzing): a length shorter than the
+        // header is refused here.
+        let declared = bytes
+            .get(8..12)
+            .map(|l| u32::from_le_bytes(l.try_into().unwrap()));
+        if let Some(length) = declared.filter(|&l| l < 12) {
+            return Err(LoadError::GlbLength {
+                path: path.to_path_buf(),
+                length,
+            });
+        }
         gltf::binary::Glb::from_slice(bytes)
             .map_err(parse_error)?
             .json
