@@ -1,18 +1,9 @@
 //! The `lumatlas` binary: `inspect` and `sample` as a user runs them.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-fn lumatlas(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lumatlas"))
-        .args(args)
-        .output()
-        .expect("runs")
-}
-
-fn repo(path: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
-}
+mod common;
+use common::{lumatlas, repo};
 
 fn temp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("lumatlas-cli-{}", std::process::id()));

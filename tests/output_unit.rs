@@ -6,16 +6,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
-fn lumatlas(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lumatlas"))
-        .args(args)
-        .output()
-        .expect("runs")
-}
-
-fn repo(path: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
-}
+mod common;
+use common::{lumatlas, repo};
 
 /// A fresh folder per test (tests run in parallel).
 fn scratch(test: &str) -> PathBuf {
