@@ -19,6 +19,7 @@
 //! a partly covered texel averages its covered samples only.
 
 use glam::{DVec2, Vec3};
+use rayon::prelude::*;
 
 use crate::charts::{self, Chart};
 use crate::frame::{TexelFrame, Window};
@@ -88,11 +89,17 @@ pub fn resolutions(
         .collect();
     // The scene total is capped by raising a common floor under the finest charts.
     let limit = (BUDGET_MULTIPLE * atlas_size as f64 * atlas_size as f64 * atlases as f64) as u64;
+    // The search reads only each chart's size: gathered once, it stays in cache (a `Chart` is
+    // hundreds of bytes; a million charts made this search seconds long).
+    let sizes: Vec<(DVec2, f64)> = charts
+        .iter()
+        .zip(&wanted)
+        .map(|(c, &t)| (c.rect.size(), t))
+        .collect();
     let total = |floor: f64| -> u64 {
-        charts
-            .iter()
-            .zip(&wanted)
-            .map(|(c, &t)| TexelFrame::isotropic(c, t.max(floor)).texels())
+        sizes
+            .par_iter()
+            .map(|&(size, t)| TexelFrame::covering(size, DVec2::splat(t.max(floor))).texels())
             .sum()
     };
     let mut floor = None;
@@ -126,7 +133,8 @@ pub fn resolutions(
                 (hi, ()),
                 search::Split::Linear,
                 60,
-                |_, _| false,
+                // A millionth of the floor moves no chart by more than a texel in a million.
+                search::relative(1e-6),
                 |f| (total(f) <= limit).then_some(()),
             )
             .at

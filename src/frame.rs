@@ -75,7 +75,11 @@ pub struct TexelFrame {
 impl TexelFrame {
     /// The frame covering a chart's rectangle with texels of `texel` metres per axis.
     pub fn of(chart: &Chart, texel: DVec2) -> TexelFrame {
-        let size = chart.rect.size();
+        TexelFrame::covering(chart.rect.size(), texel)
+    }
+
+    /// The frame covering a rectangle of `size` metres with texels of `texel` metres per axis.
+    pub fn covering(size: DVec2, texel: DVec2) -> TexelFrame {
         let side = |len: f64, t: f64| ((len / t).ceil() as u32).max(1);
         TexelFrame {
             texel,

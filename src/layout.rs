@@ -179,6 +179,36 @@ fn texels(size: (u32, u32)) -> u64 {
     size.0 as u64 * size.1 as u64
 }
 
+/// Before stage 2: [`LayoutError::OverBudget`] when no layout can exist whatever stages 2 and 3
+/// find. No stage takes a side below its stage-2 side or `min_size`, whichever is smaller (tiles
+/// only add charts), so the charts need at least that, padded, each; a scene of a million tiny
+/// charts is refused here rather than after rendering them all.
+pub fn check_minimum(
+    frames: &[TexelFrame],
+    settings: &AtlasSettings,
+    min_size: u32,
+) -> Result<(), LayoutError> {
+    let p = settings.padding;
+    let needed: u64 = frames
+        .iter()
+        .map(|f| {
+            let side = |s: u32| s.min(min_size).max(1) + 2 * p;
+            texels((side(f.width), side(f.height)))
+        })
+        .sum();
+    let budget = texels((settings.atlas_size, settings.atlas_size)) * settings.atlases as u64;
+    if needed > budget {
+        return Err(LayoutError::OverBudget {
+            charts: frames.len(),
+            atlases: settings.atlases,
+            size: settings.atlas_size,
+            needed,
+            budget,
+        });
+    }
+    Ok(())
+}
+
 /// Stage 4 and packing for all charts: padded rectangles by MaxRects, or, given `shapes`,
 /// coverage masks dilated by the padding by the shape packer, or, given `triangles` too, by
 /// xatlas's packer.
@@ -555,6 +585,15 @@ mod tests {
             }
         );
         assert!(e.to_string().contains("600 charts"));
+        // Before stage 2 the same charts (their stage-2 frames) are refused with the same
+        // numbers; small frames count at their own size, and 327 padded 20² squares fit.
+        let frames = |n: usize, side: u32| {
+            vec![TexelFrame::covering(DVec2::splat(side as f64), DVec2::ONE); n]
+        };
+        assert_eq!(check_minimum(&frames(600, 100), &SMALL, 16), Err(e));
+        assert!(check_minimum(&frames(327, 100), &SMALL, 16).is_ok());
+        let tiny = check_minimum(&frames(2100, 4), &SMALL, 16).unwrap_err();
+        assert!(matches!(tiny, LayoutError::OverBudget { needed, .. } if needed == 2100 * 8 * 8));
     }
 
     #[test]

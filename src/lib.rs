@@ -138,7 +138,24 @@ pub fn bake(
 
     // Stages 2 and 3 - chart textures and what halving them costs (they interleave, chart by
     // chart, so their times are shares of one wall time).
-    let measured = measure_charts(scene, charts, &tonemap, settings, observer);
+    let start = Instant::now();
+    let (frames, caps) = chart_texture::resolutions(
+        scene,
+        &charts,
+        &settings.texture,
+        settings.atlas.atlas_size,
+        settings.atlas.atlases,
+    );
+    layout::check_minimum(&frames, &settings.atlas, settings.compress.min_size)?;
+    let measured = measure_charts(
+        scene,
+        charts,
+        (frames, caps),
+        start,
+        &tonemap,
+        settings,
+        observer,
+    );
     record.time("chart_textures", measured.seconds.0);
     record.time("compress", measured.seconds.1);
     record.peak("chart_textures_and_compress");
@@ -407,24 +424,18 @@ fn chart_sizes(
     (allocation.sizes(&candidates), Some(report))
 }
 
-/// Stages 2 and 3, chart by chart in parallel: only the charts in flight hold a full-resolution
-/// texture; each leaves only its size or its error curves behind. Tiles become charts of their
-/// own (renumbered).
+/// Stages 2 and 3, chart by chart in parallel, at the stage-2 `frames` (found since `start`):
+/// only the charts in flight hold a full-resolution texture; each leaves only its size or its
+/// error curves behind. Tiles become charts of their own (renumbered).
 fn measure_charts(
     scene: &Scene,
     charts: Vec<charts::Chart>,
+    (frames, caps): (Vec<frame::TexelFrame>, chart_texture::CapReport),
+    start: Instant,
     tonemap: &tonemap::ToneMap,
     settings: &Settings,
     observer: &dyn Observer,
 ) -> MeasuredCharts {
-    let start = Instant::now();
-    let (frames, caps) = chart_texture::resolutions(
-        scene,
-        &charts,
-        &settings.texture,
-        settings.atlas.atlas_size,
-        settings.atlas.atlases,
-    );
     let measured: Vec<Measured> = charts
         .par_iter()
         .zip(&frames)
