@@ -179,6 +179,19 @@ pub enum LoadError {
         "{path}: the scene holds {count} triangles after instancing, more than the limit of {max} (raise it with --max-triangles)"
     )]
     TooManyTriangles { path: PathBuf, count: u64, max: u64 },
+    #[error(
+        "{path}: a bake of {triangles} triangles, {vertices} vertices and {texture_pixels} texture pixels needs about {}, more than the {} available (fewer triangles, smaller textures or atlases need less)",
+        crate::memory::human(*needed),
+        crate::memory::human(*available)
+    )]
+    TooLarge {
+        path: PathBuf,
+        triangles: u64,
+        vertices: u64,
+        texture_pixels: u64,
+        needed: u64,
+        available: u64,
+    },
     #[error("{path}: requires the glTF extension {name}, which lumatlas does not support")]
     RequiredExtension { path: PathBuf, name: String },
 }
@@ -188,9 +201,9 @@ impl LoadError {
     pub fn kind(&self) -> ErrorKind {
         match self {
             LoadError::Io { .. } | LoadError::TooManyTriangles { .. } => ErrorKind::Caller,
-            LoadError::ImageType { .. } | LoadError::RequiredExtension { .. } => {
-                ErrorKind::Unsupported
-            }
+            LoadError::ImageType { .. }
+            | LoadError::RequiredExtension { .. }
+            | LoadError::TooLarge { .. } => ErrorKind::Unsupported,
             LoadError::Primitive {
                 problem: PrimitiveProblem::AttributeLayout { .. },
                 ..

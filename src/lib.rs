@@ -26,6 +26,7 @@ pub mod group;
 pub mod inspect;
 pub mod layout;
 pub mod mask;
+pub mod memory;
 pub mod metrics;
 pub mod mipmap;
 pub mod outdir;

@@ -11,7 +11,7 @@ use lumatlas::compress::CompressSettings;
 use lumatlas::error::ErrorKind;
 use lumatlas::output::Split;
 use lumatlas::report::LightmapReport;
-use lumatlas::scene::{LoadOptions, MissingIlluminance};
+use lumatlas::scene::{LoadOptions, MemoryLimit, MissingIlluminance};
 use lumatlas::settings::{AllocationMethod, AllocationSettings, AtlasSettings, Packer};
 use lumatlas::settings::{GltfMode, OutputSettings, SimplifySettings};
 use lumatlas::shading::Quantity;
@@ -172,6 +172,10 @@ impl BakeArgs {
             4 * self.padding < self.atlas_size,
             "must leave at least half the atlas side for charts",
         )?;
+        let mut input = input;
+        if let Some(limit) = &mut input.memory {
+            limit.reserved = lumatlas::memory::bake_bytes(self.atlases, self.atlas_size);
+        }
         Ok(Settings {
             input,
             charts: ChartSettings {
@@ -275,6 +279,11 @@ impl InputArgs {
             attribute: self.attribute.clone(),
             missing_illuminance: self.missing_illuminance,
             max_triangles: self.max_triangles,
+            // The scene alone; a bake adds its own share (`BakeArgs::settings`).
+            memory: lumatlas::memory::available().map(|available| MemoryLimit {
+                available,
+                reserved: 0,
+            }),
         }
     }
 }

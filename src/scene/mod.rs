@@ -27,7 +27,7 @@ mod uri;
 
 use glam::{DVec3, Vec2, Vec3, Vec4};
 
-pub use read::{load, LoadOptions, MissingIlluminance};
+pub use read::{load, LoadOptions, MemoryLimit, MissingIlluminance};
 
 /// Index into [`Scene::materials`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]

@@ -42,6 +42,44 @@ pub struct LoadOptions {
     /// Most triangles the scene may hold after instancing, checked from the file's counts
     /// before any geometry is read. Default: [`DEFAULT_MAX_TRIANGLES`].
     pub max_triangles: u64,
+    /// The memory the whole bake may use, checked against [`crate::memory`]'s estimate from the
+    /// declared counts (after instancing) and image headers, before any geometry is read or
+    /// image decoded. Default: `None`, no check.
+    pub memory: Option<MemoryLimit>,
+}
+
+/// What [`LoadOptions::memory`] checks against.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MemoryLimit {
+    /// Bytes the process may use (for the command line, [`crate::memory::available`]).
+    pub available: u64,
+    /// Bytes the bake needs beside its scene ([`crate::memory::bake_bytes`]).
+    pub reserved: u64,
+}
+
+impl MemoryLimit {
+    /// Refuses a scene whose estimate, with the bake's own share, exceeds what is available.
+    fn check(
+        &self,
+        path: &Path,
+        triangles: u64,
+        vertices: u64,
+        texture_pixels: u64,
+    ) -> Result<(), LoadError> {
+        let needed = crate::memory::scene_bytes(triangles, vertices, texture_pixels)
+            .saturating_add(self.reserved);
+        if needed > self.available {
+            return Err(LoadError::TooLarge {
+                path: path.to_path_buf(),
+                triangles,
+                vertices,
+                texture_pixels,
+                needed,
+                available: self.available,
+            });
+        }
+        Ok(())
+    }
 }
 
 /// Default of [`LoadOptions::max_triangles`]: 50 M, ten times the paper's largest scenes. A
@@ -54,6 +92,7 @@ impl Default for LoadOptions {
             attribute: DEFAULT_ATTRIBUTE.to_string(),
             missing_illuminance: MissingIlluminance::Error,
             max_triangles: DEFAULT_MAX_TRIANGLES,
+            memory: None,
         }
     }
 }
@@ -113,6 +152,17 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
             max: options.max_triangles,
         });
     }
+    let vertices: u64 = placements
+        .iter()
+        .map(|(mesh, _)| {
+            mesh.primitives()
+                .map(|p| declared_vertices(&p))
+                .sum::<u64>()
+        })
+        .fold(0, u64::saturating_add);
+    if let Some(limit) = &options.memory {
+        limit.check(path, count, vertices, 0)?;
+    }
 
     // Step 3 - read each placed primitive into world space.
     let mut reader = Reader {
@@ -140,11 +190,23 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
         }
     }
 
-    // Step 4 - decode the textures the used materials need (in parallel: they are independent).
-    let textures = reader
+    // Step 4 - decode the textures the used materials need (in parallel: they are independent),
+    // once their headers' sizes are within the memory limit.
+    let encoded = reader
         .texture_sources
+        .iter()
+        .map(|texture| encoded_texture(path, &document, &buffers, texture))
+        .collect::<Result<Vec<_>, _>>()?;
+    let pixels = encoded
+        .iter()
+        .map(|e| e.pixels(path))
+        .sum::<Result<u64, _>>()?;
+    if let Some(limit) = &options.memory {
+        limit.check(path, count, vertices, pixels)?;
+    }
+    let textures = encoded
         .par_iter()
-        .map(|texture| decode_texture(path, &document, &buffers, texture))
+        .map(|e| e.decode(path, options.memory.is_some()))
         .collect::<Result<Vec<_>, _>>()?;
 
     // Step 5 - recentre on the bounds, sanitise illuminance, check there is something to bake.
@@ -835,6 +897,17 @@ fn is_degenerate(a: DVec3, b: DVec3, c: DVec3) -> bool {
 
 /// The triangles a primitive declares (before degenerate ones are dropped), from its accessor
 /// counts alone.
+/// The vertices a triangle primitive declares (its POSITION count); 0 for other modes, which
+/// are skipped unread.
+fn declared_vertices(primitive: &gltf::Primitive) -> u64 {
+    match primitive.mode() {
+        Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan => primitive
+            .get(&gltf::Semantic::Positions)
+            .map_or(0, |p| p.count() as u64),
+        _ => 0,
+    }
+}
+
 fn declared_triangles(primitive: &gltf::Primitive) -> u64 {
     let vertices = match primitive.indices() {
         Some(indices) => indices.count(),
@@ -1035,12 +1108,63 @@ fn read_indices(
     }
 }
 
-fn decode_texture(
+/// A texture's image, still encoded, with what its [`Texture`] needs beside the pixels.
+struct EncodedTexture<'a> {
+    bytes: std::borrow::Cow<'a, [u8]>,
+    format: image::ImageFormat,
+    /// The glTF image index (for messages).
+    image: usize,
+    texture: usize,
+    wrap_s: Wrap,
+    wrap_t: Wrap,
+}
+
+impl EncodedTexture<'_> {
+    fn reader(&self) -> image::ImageReader<std::io::Cursor<&[u8]>> {
+        image::ImageReader::with_format(std::io::Cursor::new(&self.bytes[..]), self.format)
+    }
+
+    fn error(&self, path: &Path, source: image::ImageError) -> LoadError {
+        LoadError::ImageDecode {
+            path: path.to_path_buf(),
+            image: self.image,
+            source,
+        }
+    }
+
+    /// Its pixel count, from the header alone.
+    fn pixels(&self, path: &Path) -> Result<u64, LoadError> {
+        let (w, h) = self
+            .reader()
+            .into_dimensions()
+            .map_err(|e| self.error(path, e))?;
+        Ok(w as u64 * h as u64)
+    }
+
+    /// Decodes it. `checked`: the memory limit has already admitted its size, so the image
+    /// crate's own default cap (512 MiB per image, which would call a large texture
+    /// undecodable) is lifted.
+    fn decode(&self, path: &Path, checked: bool) -> Result<Texture, LoadError> {
+        let mut reader = self.reader();
+        if checked {
+            reader.no_limits();
+        }
+        let decoded = reader.decode().map_err(|e| self.error(path, e))?;
+        Ok(Texture {
+            source_index: self.texture,
+            image: decoded.to_rgba8(),
+            wrap_s: self.wrap_s,
+            wrap_t: self.wrap_t,
+        })
+    }
+}
+
+fn encoded_texture<'a>(
     path: &Path,
     document: &gltf::Document,
-    buffers: &[Vec<u8>],
+    buffers: &'a [Vec<u8>],
     source: &TextureSource,
-) -> Result<Texture, LoadError> {
+) -> Result<EncodedTexture<'a>, LoadError> {
     let texture = document
         .textures()
         .nth(source.texture)
@@ -1066,7 +1190,7 @@ fn decode_texture(
         image: index,
         found,
     };
-    let (bytes, declared): (std::borrow::Cow<[u8]>, Option<String>) = match image.source() {
+    let (bytes, declared): (std::borrow::Cow<'a, [u8]>, Option<String>) = match image.source() {
         gltf::image::Source::View { view, mime_type } => {
             let data = &buffers[view.buffer().index()];
             let bytes = data
@@ -1105,17 +1229,12 @@ fn decode_texture(
             }
         },
     };
-    let decoded = image::load_from_memory_with_format(&bytes, format).map_err(|source| {
-        LoadError::ImageDecode {
-            path: path.to_path_buf(),
-            image: index,
-            source,
-        }
-    })?;
     let sampler = texture.sampler();
-    Ok(Texture {
-        source_index: texture.index(),
-        image: decoded.to_rgba8(),
+    Ok(EncodedTexture {
+        bytes,
+        format,
+        image: index,
+        texture: texture.index(),
         wrap_s: wrap(sampler.wrap_s()),
         wrap_t: wrap(sampler.wrap_t()),
     })
