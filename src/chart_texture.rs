@@ -4,8 +4,10 @@
 //! # Resolution
 //! A chart's texel is `--texel` metres, or, for luminance, finer where its base colour texture
 //! is denser (so baked textures don't blur; illuminance alone has no texture detail to keep): the area-weighted mean texture density of its triangles, from the
-//! texture's size and each triangle's UV-to-surface scale. Two rules keep the work bounded when
-//! that asks for absurd resolutions (a texture repeated ten times per metre):
+//! texture's size and each triangle's UV-to-surface scale, followed down to
+//! [`DENSITY_FLOOR`] × `--finest-texel` and no further, so the stage's work follows the
+//! surface's area, not its texture coordinates. Two rules keep the work bounded when that
+//! still asks for absurd resolutions (a texture repeated ten times per metre):
 //! 1. no chart beyond one atlas: a chart larger than an atlas side is cut into tiles (see
 //!    `bake` and [`crate::charts::tile`]), so no texture exceeds `atlas_size²` texels;
 //! 2. the scene's stage-2 texels at most [`BUDGET_MULTIPLE`] times the total atlas budget
@@ -34,6 +36,13 @@ pub const DEFAULT_TEXEL_M: f64 = 0.01;
 pub const DEFAULT_JITTER: u32 = 4;
 /// Stage-2 texels may total this many times the atlas budget.
 pub const BUDGET_MULTIPLE: f64 = 4.0;
+
+/// The finest stage-2 texel a base colour texture's density may ask for, as a share of the
+/// finest texel (`--finest-texel`): 0.25 mm by default, so a textured square metre costs at most
+/// 16 M stage-2 texels. Textures finer than the finest texel still pay: the allocation may keep
+/// a chart at its stage-2 texel (at the finest texel itself the room lost 0.09 dB and the
+/// gallery 0.19 dB); at a quarter of it every sample bakes byte-identically.
+pub const DENSITY_FLOOR: f64 = 0.25;
 
 /// Options of stage 2.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -73,6 +82,7 @@ pub fn resolutions(
     scene: &Scene,
     charts: &[Chart],
     settings: &TextureSettings,
+    finest_m: f64,
     atlas_size: u32,
     atlases: u32,
 ) -> (Vec<TexelFrame>, CapReport) {
@@ -84,6 +94,10 @@ pub fn resolutions(
                 Quantity::Luminance => texture_texel(scene, chart),
                 Quantity::Illuminance => None,
             };
+            // A texture is followed down to DENSITY_FLOOR × the finest texel only: one
+            // repeated 60,000 times across a metre would otherwise ask for nanometre texels,
+            // and the stage's time would follow the texture coordinates, not the surface.
+            let density = density.map(|t| t.max(finest_m * DENSITY_FLOOR));
             settings.texel_m.min(density.unwrap_or(f64::INFINITY))
         })
         .collect();
@@ -381,11 +395,11 @@ mod tests {
         let scene = Scene::from_triangles(&p, &t, &vec![glam::Vec3::ONE; p.len()]);
         let charts = build(&scene, &ChartSettings::default());
         assert_eq!(charts.len(), 100);
-        let (r, cap) = resolutions(&scene, &charts, &TextureSettings::default(), 4, 1);
+        let (r, cap) = resolutions(&scene, &charts, &TextureSettings::default(), 0.0, 4, 1);
         assert!(r.iter().all(|f| f.texels() == 1));
         assert_eq!(cap.charts_floored, 100);
         // Within the limit (256 texels), the floor found fits.
-        let (r, _) = resolutions(&scene, &charts, &TextureSettings::default(), 8, 1);
+        let (r, _) = resolutions(&scene, &charts, &TextureSettings::default(), 0.0, 8, 1);
         assert!(r.iter().map(TexelFrame::texels).sum::<u64>() <= 256);
     }
 
@@ -394,7 +408,7 @@ mod tests {
         // Once per metre: 1024 texels per metre, finer than the 1 cm default.
         let scene = floor_and_wall(1.0);
         let charts = build(&scene, &ChartSettings::default());
-        let (r, cap) = resolutions(&scene, &charts, &TextureSettings::default(), 2048, 16);
+        let (r, cap) = resolutions(&scene, &charts, &TextureSettings::default(), 0.0, 2048, 16);
         let floor = charts
             .iter()
             .position(|c| c.material == MaterialId(1))
@@ -406,7 +420,7 @@ mod tests {
         // 4 × 16 × 2048² texels, the floor's texel sqrt(100 m² / 268M) ≈ 0.61 mm.
         let scene = floor_and_wall(10.0);
         let charts = build(&scene, &ChartSettings::default());
-        let (r, cap) = resolutions(&scene, &charts, &TextureSettings::default(), 2048, 16);
+        let (r, cap) = resolutions(&scene, &charts, &TextureSettings::default(), 0.0, 2048, 16);
         let total: u64 = r.iter().map(TexelFrame::texels).sum();
         assert!(
             total <= cap.scene_limit_texels && total > cap.scene_limit_texels * 99 / 100,
@@ -424,6 +438,37 @@ mod tests {
             .position(|c| c.material == MaterialId(0))
             .unwrap();
         assert_eq!(r[wall].texel, DVec2::splat(0.01));
+    }
+
+    #[test]
+    fn texture_density_is_followed_only_down_to_its_floor() {
+        // Ten repeats per metre of a 1024² texture ask for 0.098 mm; a finest texel of 4 mm
+        // stops it at 1 mm, so the floor's 100 m² take 10⁸ texels and no cap.
+        let scene = floor_and_wall(10.0);
+        let charts = build(&scene, &ChartSettings::default());
+        let (r, cap) = resolutions(
+            &scene,
+            &charts,
+            &TextureSettings::default(),
+            0.004,
+            2048,
+            16,
+        );
+        let floor = charts
+            .iter()
+            .position(|c| c.material == MaterialId(1))
+            .unwrap();
+        assert_eq!(r[floor].texel, DVec2::splat(0.001));
+        assert_eq!((r[floor].width, r[floor].height), (10000, 10000));
+        assert_eq!(cap.floor_texel_m, None);
+        // An explicit --texel finer than that is the caller's choice and stays (within a
+        // budget that holds its 4·10⁸ texels).
+        let fine = TextureSettings {
+            texel_m: 0.0005,
+            ..TextureSettings::default()
+        };
+        let (r, _) = resolutions(&scene, &charts, &fine, 0.004, 2048, 64);
+        assert_eq!(r[floor].texel, DVec2::splat(0.0005));
     }
 
     #[test]

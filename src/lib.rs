@@ -144,6 +144,7 @@ pub fn bake(
         scene,
         &charts,
         &settings.texture,
+        settings.allocation.finest_texel_m,
         settings.atlas.atlas_size,
         settings.atlas.atlases,
     );

@@ -75,7 +75,8 @@ pub enum AllocationMethod {
 pub struct AllocationSettings {
     /// Default: error.
     pub method: AllocationMethod,
-    /// The finest texel the error allocation may refine a chart to, metres. Default: 0.001.
+    /// The finest texel the error allocation may refine a chart to, metres (a quarter of it is
+    /// the finest a base colour texture's density asks of stage 2). Default: 0.001.
     pub finest_texel_m: f64,
 }
 
