@@ -1,7 +1,9 @@
-//! Hostile geometry (issue 10, "bounded work, whatever the geometry"): tiny files whose
+//! Hostile inputs (issue 10, "bounded work, whatever the geometry"): tiny files whose
 //! triangles make naive chart growth, adjacency or the stage-2 cap's search super-linear or
-//! endless. Each case runs the built binary under a timeout and must end, within seconds, with
-//! finite outputs or a clear error and its exit code.
+//! endless, whose counts or coordinates would fill memory or overflow, or whose parts the reader
+//! must refuse. Each case runs the built binary under a timeout and must end, within seconds,
+//! with finite outputs (every file the bake writes is scanned) or a clear error and its exit
+//! code.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -12,67 +14,134 @@ use serde_json::json;
 /// Past this, the case counts as hung (the cases take well under a second in release mode).
 const TIMEOUT: Duration = Duration::from_secs(20);
 
-/// A GLB of one mesh: positions, `_ILLUMINANCE` (FLOAT VEC3, per vertex) and u32 indices.
-fn glb(positions: &[[f32; 3]], illuminance: &[[f32; 3]], triangles: &[[u32; 3]]) -> Vec<u8> {
-    let mut bin: Vec<u8> = Vec::new();
-    for p in positions.iter().chain(illuminance).flatten() {
-        bin.extend_from_slice(&p.to_le_bytes());
-    }
-    for i in triangles.iter().flatten() {
-        bin.extend_from_slice(&i.to_le_bytes());
-    }
-    let vec3_bytes = positions.len() * 12;
-    let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-    for p in positions {
-        for k in 0..3 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
+/// A base colour texture's image.
+enum Image {
+    /// PNG bytes in the GLB's BIN chunk (a bufferView with mimeType image/png).
+    Embedded(Vec<u8>),
+    /// An external file beside the GLB.
+    Uri(String),
+}
+
+/// One mesh (one primitive) placed by `instances` nodes, written as a GLB.
+struct Input {
+    positions: Vec<[f32; 3]>,
+    /// `_ILLUMINANCE`, FLOAT VEC3 per vertex.
+    illuminance: Vec<[f32; 3]>,
+    /// u32 indices, read by `mode`.
+    indices: Vec<u32>,
+    /// glTF primitive mode (4: triangles, 1: lines).
+    mode: u32,
+    /// TEXCOORD_0 and the material's base colour texture.
+    texture: Option<(Vec<[f32; 2]>, Image)>,
+    instances: usize,
+}
+
+impl Input {
+    /// Triangles with [`lit`] illuminance, one node.
+    fn new(positions: Vec<[f32; 3]>, triangles: &[[u32; 3]]) -> Input {
+        Input {
+            illuminance: lit(positions.len()),
+            positions,
+            indices: triangles.iter().flatten().copied().collect(),
+            mode: 4,
+            texture: None,
+            instances: 1,
         }
     }
-    let gltf = json!({
-        "asset": { "version": "2.0", "generator": "lumatlas tests/hostile.rs" },
-        "scene": 0,
-        "scenes": [{ "nodes": [0] }],
-        "nodes": [{ "mesh": 0 }],
-        "meshes": [{ "primitives": [{
+
+    /// The GLB: positions, illuminance, TEXCOORD_0, indices and an embedded image, each in its
+    /// own bufferView of the BIN chunk.
+    fn glb(&self) -> Vec<u8> {
+        let mut bin: Vec<u8> = Vec::new();
+        let mut views = Vec::new();
+        let mut view = |bin: &mut Vec<u8>, bytes: &[u8], target: Option<u32>| {
+            let mut v = json!({ "buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len() });
+            if let Some(target) = target {
+                v["target"] = json!(target);
+            }
+            bin.extend_from_slice(bytes);
+            while !bin.len().is_multiple_of(4) {
+                bin.push(0);
+            }
+            views.push(v);
+            views.len() - 1
+        };
+        let floats = |values: &mut dyn Iterator<Item = &f32>| -> Vec<u8> {
+            values.flat_map(|f| f.to_le_bytes()).collect()
+        };
+        let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+        for p in &self.positions {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        let n = self.positions.len();
+        let mut accessors = Vec::new();
+        let bytes = floats(&mut self.positions.iter().flatten());
+        let v = view(&mut bin, &bytes, Some(34962));
+        accessors.push(json!({ "bufferView": v, "componentType": 5126, "count": n,
+                               "type": "VEC3", "min": lo, "max": hi }));
+        let bytes = floats(&mut self.illuminance.iter().flatten());
+        let v = view(&mut bin, &bytes, Some(34962));
+        accessors.push(json!({ "bufferView": v, "componentType": 5126, "count": n,
+                               "type": "VEC3" }));
+        let bytes: Vec<u8> = self.indices.iter().flat_map(|i| i.to_le_bytes()).collect();
+        let v = view(&mut bin, &bytes, Some(34963));
+        accessors.push(json!({ "bufferView": v, "componentType": 5125,
+                               "count": self.indices.len(), "type": "SCALAR" }));
+        let mut primitive = json!({
             "attributes": { "POSITION": 0, "_ILLUMINANCE": 1 },
             "indices": 2,
-            "mode": 4
-        }] }],
-        "buffers": [{ "byteLength": bin.len() }],
-        "bufferViews": [
-            { "buffer": 0, "byteOffset": 0, "byteLength": vec3_bytes, "target": 34962 },
-            { "buffer": 0, "byteOffset": vec3_bytes, "byteLength": vec3_bytes, "target": 34962 },
-            { "buffer": 0, "byteOffset": 2 * vec3_bytes, "byteLength": triangles.len() * 12,
-              "target": 34963 }
-        ],
-        "accessors": [
-            { "bufferView": 0, "componentType": 5126, "count": positions.len(), "type": "VEC3",
-              "min": lo, "max": hi },
-            { "bufferView": 1, "componentType": 5126, "count": positions.len(), "type": "VEC3" },
-            { "bufferView": 2, "componentType": 5125, "count": triangles.len() * 3,
-              "type": "SCALAR" }
-        ]
-    });
-    let mut json = serde_json::to_vec(&gltf).unwrap();
-    while !json.len().is_multiple_of(4) {
-        json.push(b' ');
+            "mode": self.mode
+        });
+        let mut gltf = json!({
+            "asset": { "version": "2.0", "generator": "lumatlas tests/hostile.rs" },
+            "scene": 0,
+            "scenes": [{ "nodes": (0..self.instances).collect::<Vec<_>>() }],
+            "nodes": vec![json!({ "mesh": 0 }); self.instances],
+        });
+        if let Some((uvs, image)) = &self.texture {
+            let bytes = floats(&mut uvs.iter().flatten());
+            let v = view(&mut bin, &bytes, Some(34962));
+            accessors.push(json!({ "bufferView": v, "componentType": 5126,
+                                   "count": uvs.len(), "type": "VEC2" }));
+            primitive["attributes"]["TEXCOORD_0"] = json!(3);
+            primitive["material"] = json!(0);
+            gltf["materials"] = json!([{
+                "pbrMetallicRoughness": { "baseColorTexture": { "index": 0 } }
+            }]);
+            gltf["textures"] = json!([{ "source": 0 }]);
+            gltf["images"] = match image {
+                Image::Embedded(png) => {
+                    let v = view(&mut bin, png, None);
+                    json!([{ "bufferView": v, "mimeType": "image/png" }])
+                }
+                Image::Uri(uri) => json!([{ "uri": uri }]),
+            };
+        }
+        gltf["meshes"] = json!([{ "primitives": [primitive] }]);
+        gltf["accessors"] = json!(accessors);
+        gltf["bufferViews"] = json!(views);
+        gltf["buffers"] = json!([{ "byteLength": bin.len() }]);
+
+        let mut json = serde_json::to_vec(&gltf).unwrap();
+        while !json.len().is_multiple_of(4) {
+            json.push(b' ');
+        }
+        let total = 12 + 8 + json.len() + 8 + bin.len();
+        let mut out = Vec::with_capacity(total);
+        out.extend_from_slice(b"glTF");
+        out.extend_from_slice(&2u32.to_le_bytes());
+        out.extend_from_slice(&(total as u32).to_le_bytes());
+        out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+        out.extend_from_slice(b"JSON");
+        out.extend_from_slice(&json);
+        out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+        out.extend_from_slice(b"BIN\0");
+        out.extend_from_slice(&bin);
+        out
     }
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
-    }
-    let total = 12 + 8 + json.len() + 8 + bin.len();
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&json);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
-    out
 }
 
 /// A fresh folder for one case.
@@ -87,6 +156,30 @@ struct Outcome {
     code: i32,
     stderr: String,
     seconds: f64,
+}
+
+impl Outcome {
+    /// Failed with `code` and one `lumatlas: error:` line that holds every one of `words`.
+    fn assert_error(&self, code: i32, words: &[&str]) {
+        let errors: Vec<&str> = self
+            .stderr
+            .lines()
+            .filter(|l| l.starts_with("lumatlas: error:"))
+            .collect();
+        assert_eq!(errors.len(), 1, "one error line: {}", self.stderr);
+        for w in words {
+            assert!(errors[0].contains(w), "{:?} lacks {w:?}", errors[0]);
+        }
+        assert_eq!(self.code, code, "{}", self.stderr);
+    }
+
+    /// The `lumatlas: warning:` lines.
+    fn warnings(&self) -> Vec<&str> {
+        self.stderr
+            .lines()
+            .filter(|l| l.starts_with("lumatlas: warning:"))
+            .collect()
+    }
 }
 
 /// Runs `lumatlas bake input -o out args…`, killing it (and failing) past [`TIMEOUT`].
@@ -127,66 +220,158 @@ fn bake(input: &Path, out: &Path, args: &[&str]) -> Outcome {
     }
 }
 
-/// A successful run wrote atlases and a mesh whose every float is finite.
+/// A case in its own folder: writes `input` there as in.glb, bakes it into out/ with `args`,
+/// hands the outcome and the output folder to `check`, prints the seconds and removes the folder
+/// once `check` has passed (a failed case's folder stays for a look).
+fn case(name: &str, input: &Input, args: &[&str], check: impl FnOnce(&Outcome, &Path)) {
+    let dir = folder(name);
+    let path = dir.join("in.glb");
+    std::fs::write(&path, input.glb()).unwrap();
+    run(name, &dir, &path, args, check);
+}
+
+/// Bakes `input` into `dir`/out, checks, reports the seconds and cleans up (see [`case`]).
+fn run(name: &str, dir: &Path, input: &Path, args: &[&str], check: impl FnOnce(&Outcome, &Path)) {
+    let out = dir.join("out");
+    let outcome = bake(input, &out, args);
+    check(&outcome, &out);
+    eprintln!("{name}: {:.2} s", outcome.seconds);
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// A successful run wrote atlases, scenes and a report in which no number is NaN or infinite.
+/// Every file of the output folder is checked by its kind; a kind this scan does not know
+/// fails it, so a new output cannot slip past unchecked.
 fn assert_finite_outputs(out: &Path, outcome: &Outcome) {
     assert_eq!(outcome.code, 0, "{}", outcome.stderr);
-    let mut files = 0;
-    for entry in std::fs::read_dir(out).unwrap() {
-        let path = entry.unwrap().path();
-        files += 1;
-        let bytes = std::fs::read(&path).unwrap();
-        let beside: Vec<u8>;
-        // The mesh's float data: each FLOAT accessor's bufferView of the binary buffer (the
-        // GLB's BIN chunk, or scene.bin beside scene.gltf), read as f32.
-        let (json, bin): (serde_json::Value, &[u8]) =
-            if path.extension().is_some_and(|e| e == "glb") {
+    let mut names: Vec<String> = std::fs::read_dir(out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    names.sort();
+    for needed in ["scene.wrl", "report.json", "atlas_00.png"] {
+        assert!(
+            names.iter().any(|n| n == needed),
+            "no {needed} in {names:?}"
+        );
+    }
+    // Binary buffers are checked through the glTF that reads them.
+    let mut buffers_checked = Vec::new();
+    for name in &names {
+        let path = out.join(name);
+        let extension = name.rsplit_once('.').map_or("", |(_, e)| e);
+        match extension {
+            // 8-bit samples cannot be NaN; decoding checks the file is whole.
+            "png" => drop(image::open(&path).unwrap_or_else(|e| panic!("{name}: {e}"))),
+            "gltf" => {
+                let json: serde_json::Value =
+                    serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+                let uri = json["buffers"][0]["uri"].as_str().unwrap().to_string();
+                let bin = std::fs::read(out.join(&uri)).unwrap();
+                assert_finite_accessors(name, &json, &bin);
+                buffers_checked.push(uri);
+            }
+            "glb" => {
+                let bytes = std::fs::read(&path).unwrap();
                 let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
                 let json = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
-                (json, &bytes[20 + json_len + 8..])
-            } else if path.extension().is_some_and(|e| e == "gltf") {
-                let json: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
-                beside = std::fs::read(out.join("scene.bin")).unwrap();
-                (json, &beside[..])
-            } else {
-                continue;
-            };
-        let views = json["bufferViews"].as_array().unwrap();
-        let floats = json["accessors"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .filter(|a| a["componentType"] == 5126);
-        for accessor in floats {
-            let view = &views[accessor["bufferView"].as_u64().unwrap() as usize];
-            let start = view["byteOffset"].as_u64().unwrap_or(0) as usize
-                + accessor["byteOffset"].as_u64().unwrap_or(0) as usize;
-            let end = view["byteOffset"].as_u64().unwrap_or(0) as usize
-                + view["byteLength"].as_u64().unwrap() as usize;
-            for w in bin[start..end].chunks_exact(4) {
-                let f = f32::from_le_bytes(w.try_into().unwrap());
-                assert!(f.is_finite(), "{} holds {f}", path.display());
+                assert_finite_accessors(name, &json, &bytes[20 + json_len + 8..]);
             }
+            "bin" => {}
+            "wrl" => assert_finite_text(name, &std::fs::read_to_string(&path).unwrap()),
+            "json" => {
+                let text = std::fs::read_to_string(&path).unwrap();
+                assert_finite_text(name, &text);
+                let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+                assert_finite_json(name, "", &json);
+            }
+            "exr" => assert_finite_exr(&path),
+            _ => panic!("{name}: the finite-output scan does not know this kind of file"),
         }
     }
-    assert!(files > 0, "no outputs in {}", out.display());
-    // The VRML scene as text: every number finite, and no NaN or infinity spelled out as a
-    // value (Rust prints them "NaN", "inf", "-inf").
-    let wrl = std::fs::read_to_string(out.join("scene.wrl")).unwrap();
-    for token in wrl.split(|c: char| c.is_whitespace() || ",[]{}".contains(c)) {
+    for name in names.iter().filter(|n| n.ends_with(".bin")) {
+        assert!(buffers_checked.contains(name), "{name}: no glTF reads it");
+    }
+}
+
+/// Every FLOAT accessor's data in `bin` (a GLB's BIN chunk or a glTF's buffer) is finite.
+fn assert_finite_accessors(name: &str, json: &serde_json::Value, bin: &[u8]) {
+    let views = json["bufferViews"].as_array().unwrap();
+    let floats = json["accessors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|a| a["componentType"] == 5126);
+    for accessor in floats {
+        let view = &views[accessor["bufferView"].as_u64().unwrap() as usize];
+        let offset = view["byteOffset"].as_u64().unwrap_or(0) as usize;
+        let start = offset + accessor["byteOffset"].as_u64().unwrap_or(0) as usize;
+        let end = offset + view["byteLength"].as_u64().unwrap() as usize;
+        for w in bin[start..end].chunks_exact(4) {
+            let f = f32::from_le_bytes(w.try_into().unwrap());
+            assert!(f.is_finite(), "{name} holds {f}");
+        }
+    }
+    // The JSON's own numbers (min/max, factors, intensities) too.
+    assert_finite_json(name, "", json);
+}
+
+/// Text (VRML, JSON): every number finite, and no NaN or infinity spelled out as a value (Rust
+/// prints them "NaN", "inf", "-inf"; JavaScript "Infinity").
+fn assert_finite_text(name: &str, text: &str) {
+    let separators = |c: char| c.is_whitespace() || ",[]{}:\"".contains(c);
+    for token in text.split(separators) {
         let bare = token.trim_start_matches(['-', '+']).to_ascii_lowercase();
         assert!(
             !matches!(bare.as_str(), "nan" | "inf" | "infinity"),
-            "scene.wrl holds {token}"
+            "{name} holds {token}"
         );
         if let Ok(f) = token.parse::<f64>() {
-            assert!(f.is_finite(), "scene.wrl holds {token}");
+            assert!(f.is_finite(), "{name} holds {token}");
         }
     }
 }
 
-/// Removes a passed case's folder (a failed one stays for a look).
-fn clean(dir: &Path) {
-    let _ = std::fs::remove_dir_all(dir);
+/// A parsed JSON value: serde_json writes a NaN or infinite float as `null` (and Option fields
+/// absent are skipped, not null), so a null anywhere is a lost number.
+fn assert_finite_json(name: &str, pointer: &str, value: &serde_json::Value) {
+    match value {
+        serde_json::Value::Null => panic!("{name}: {pointer} is null (a NaN or infinity?)"),
+        serde_json::Value::Number(n) => {
+            assert!(n.as_f64().is_some_and(f64::is_finite), "{name}: {pointer}")
+        }
+        serde_json::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .for_each(|(i, v)| assert_finite_json(name, &format!("{pointer}/{i}"), v)),
+        serde_json::Value::Object(o) => o
+            .iter()
+            .for_each(|(k, v)| assert_finite_json(name, &format!("{pointer}/{k}"), v)),
+        serde_json::Value::String(_) | serde_json::Value::Bool(_) => {}
+    }
+}
+
+/// Every sample of every channel of an OpenEXR file is finite.
+fn assert_finite_exr(path: &Path) {
+    use exr::prelude::FlatSamples;
+    let image = exr::prelude::read_all_flat_layers_from_file(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    for layer in &image.layer_data {
+        for channel in &layer.channel_data.list {
+            let bad = match &channel.sample_data {
+                FlatSamples::F16(s) => s.iter().filter(|v| !v.is_finite()).count(),
+                FlatSamples::F32(s) => s.iter().filter(|v| !v.is_finite()).count(),
+                FlatSamples::U32(_) => 0,
+            };
+            assert_eq!(
+                bad,
+                0,
+                "{}: {} non-finite samples",
+                path.display(),
+                channel.name
+            );
+        }
+    }
 }
 
 fn lit(n: usize) -> Vec<[f32; 3]> {
@@ -194,48 +379,70 @@ fn lit(n: usize) -> Vec<[f32; 3]> {
 }
 
 /// `copies` identical triangles on three shared vertices.
-fn identical(copies: usize) -> Vec<u8> {
-    let positions = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]];
-    glb(&positions, &lit(3), &vec![[0, 2, 1]; copies])
+fn identical(copies: usize) -> Input {
+    let positions = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]];
+    Input::new(positions, &vec![[0, 2, 1]; copies])
 }
 
+/// A 1 m² quad facing up.
+fn quad() -> Input {
+    let positions = vec![
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 0.0, 1.0],
+        [0.0, 0.0, 1.0],
+    ];
+    Input::new(positions, &[[0, 2, 1], [0, 3, 2]])
+}
+
+/// A 4×4 RGB PNG.
+fn png() -> Vec<u8> {
+    let mut png = Vec::new();
+    image::RgbImage::from_fn(4, 4, |x, y| image::Rgb([60 * x as u8, 60 * y as u8, 128]))
+        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .unwrap();
+    png
+}
+
+/// [`quad`] with an embedded texture once over it, and `uv` as vertex 1's texture coordinate.
+fn textured_quad(uv: [f32; 2]) -> Input {
+    let mut input = quad();
+    let uvs = vec![[0.0, 0.0], uv, [1.0, 1.0], [0.0, 1.0]];
+    input.texture = Some((uvs, Image::Embedded(png())));
+    input
+}
+
+/// Issue 10: 1,000 identical triangles.
 #[test]
 fn a_thousand_identical_triangles() {
-    let dir = folder("identical_1000");
-    let input = dir.join("in.glb");
-    std::fs::write(&input, identical(1000)).unwrap();
-    let out = dir.join("out");
-    let outcome = bake(&input, &out, &[]);
-    assert_finite_outputs(&out, &outcome);
-    eprintln!("1,000 identical triangles: {:.2} s", outcome.seconds);
-    clean(&dir);
+    case("identical_1000", &identical(1000), &[], |outcome, out| {
+        assert_finite_outputs(out, outcome)
+    });
 }
 
-/// Memory: a fan of 200k copies on every edge gave 4·10¹⁰ adjacency pairs.
+/// Issue 10: 200k identical triangles. Memory: a fan of 200k copies on every edge gave 4·10¹⁰
+/// adjacency pairs.
 #[test]
 fn two_hundred_thousand_identical_triangles() {
-    let dir = folder("identical_200k");
-    let input = dir.join("in.glb");
-    std::fs::write(&input, identical(200_000)).unwrap();
-    let out = dir.join("out");
-    let outcome = bake(&input, &out, &["--atlases", "1", "--atlas-size", "1024"]);
-    // Either outcome is bounded; what matters is that it ends with one of them.
-    if outcome.code == 0 {
-        assert_finite_outputs(&out, &outcome);
-    } else {
-        assert_eq!(outcome.code, 3, "{}", outcome.stderr);
-        assert!(
-            outcome.stderr.contains("lumatlas: error:"),
-            "{}",
-            outcome.stderr
-        );
-    }
-    eprintln!("200k identical triangles: {:.2} s", outcome.seconds);
-    clean(&dir);
+    let args = ["--atlases", "1", "--atlas-size", "1024"];
+    case(
+        "identical_200k",
+        &identical(200_000),
+        &args,
+        |outcome, out| {
+            // Either outcome is bounded; what matters is that it ends with one of them.
+            if outcome.code == 0 {
+                assert_finite_outputs(out, outcome);
+            } else {
+                outcome.assert_error(3, &[]);
+            }
+        },
+    );
 }
 
-/// 2,000 triangles on one edge, their third corners on a circle around it (a non-manifold
-/// fan: normals turn through every direction, neighbours overlap in every chart's plane).
+/// Issue 10: 2,000 triangles on one edge, their third corners on a circle around it (a
+/// non-manifold fan: normals turn through every direction, neighbours overlap in every chart's
+/// plane).
 #[test]
 fn a_two_thousand_triangle_fan_on_one_edge() {
     let k = 2000;
@@ -246,17 +453,15 @@ fn a_two_thousand_triangle_fan_on_one_edge() {
         positions.push([a.cos(), 0.5, a.sin()]);
         triangles.push([0, 1, 2 + i as u32]);
     }
-    let dir = folder("fan_2000");
-    let input = dir.join("in.glb");
-    std::fs::write(&input, glb(&positions, &lit(positions.len()), &triangles)).unwrap();
-    let out = dir.join("out");
-    let outcome = bake(&input, &out, &[]);
-    assert_finite_outputs(&out, &outcome);
-    eprintln!("2,000-triangle fan: {:.2} s", outcome.seconds);
-    clean(&dir);
+    case(
+        "fan_2000",
+        &Input::new(positions, &triangles),
+        &[],
+        |outcome, out| assert_finite_outputs(out, outcome),
+    );
 }
 
-/// The same fan flattened into one plane: every triangle overlaps every other.
+/// Issue 10: the same fan flattened into one plane: every triangle overlaps every other.
 #[test]
 fn a_two_thousand_triangle_coplanar_fan() {
     let k = 2000;
@@ -266,18 +471,14 @@ fn a_two_thousand_triangle_coplanar_fan() {
         positions.push([1.0 + i as f32 * 1e-3, 0.0, 0.5]);
         triangles.push([0, 1, 2 + i as u32]);
     }
-    let dir = folder("coplanar_fan_2000");
-    let input = dir.join("in.glb");
-    std::fs::write(&input, glb(&positions, &lit(positions.len()), &triangles)).unwrap();
-    let out = dir.join("out");
-    let outcome = bake(&input, &out, &[]);
-    assert_finite_outputs(&out, &outcome);
-    eprintln!("2,000-triangle coplanar fan: {:.2} s", outcome.seconds);
-    clean(&dir);
+    let input = Input::new(positions, &triangles);
+    case("coplanar_fan_2000", &input, &[], |outcome, out| {
+        assert_finite_outputs(out, outcome)
+    });
 }
 
-/// More charts than texels: every chart costs at least one texel, so the stage-2 cap's search
-/// for a floor texel never ended. The layout must report the scene over budget.
+/// Issue 10: more charts than texels. Every chart costs at least one texel, so the stage-2
+/// cap's search for a floor texel never ended. The layout must report the scene over budget.
 #[test]
 fn more_charts_than_texels_is_over_budget() {
     let mut positions = Vec::new();
@@ -287,47 +488,136 @@ fn more_charts_than_texels_is_over_budget() {
         positions.extend([[x, 0.0, z], [x + 1.0, 0.0, z], [x, 0.0, z + 1.0]]);
         triangles.push([3 * i, 3 * i + 2, 3 * i + 1]);
     }
-    let dir = folder("separate_2000");
-    let input = dir.join("in.glb");
-    std::fs::write(&input, glb(&positions, &lit(positions.len()), &triangles)).unwrap();
-    let out = dir.join("out");
-    let outcome = bake(&input, &out, &["--atlases", "1", "--atlas-size", "16"]);
-    assert!(
-        outcome.stderr.contains("lumatlas: error:")
-            && outcome.stderr.contains("cannot hold the 2000 charts"),
-        "{}",
-        outcome.stderr
-    );
-    assert_eq!(outcome.code, 3, "{}", outcome.stderr);
-    eprintln!("2,000 separate triangles in 16²: {:.2} s", outcome.seconds);
-    clean(&dir);
+    let input = Input::new(positions, &triangles);
+    let args = ["--atlases", "1", "--atlas-size", "16"];
+    case("separate_2000", &input, &args, |outcome, _| {
+        outcome.assert_error(3, &["cannot hold the 2000 charts"])
+    });
 }
 
-/// Illuminance near f32's largest value under Reinhard: f32 arithmetic gave NaN, so black texels.
+/// Issue 10: illuminance near f32's largest value under Reinhard: f32 arithmetic gave NaN, so
+/// black texels. With --hdr, the linear EXR atlas must hold the clamped values, not infinity.
 #[test]
 fn reinhard_on_the_largest_illuminance_is_white_not_black() {
-    let dir = folder("reinhard_max");
-    let input = dir.join("in.glb");
-    let positions = [
-        [0.0, 0.0, 0.0],
-        [1.0, 0.0, 0.0],
-        [1.0, 0.0, 1.0],
-        [0.0, 0.0, 1.0],
+    let mut input = quad();
+    input.illuminance = vec![[3.4e38; 3]; 4];
+    let args = [
+        "--tonemap",
+        "reinhard",
+        "--quantity",
+        "illuminance",
+        "--hdr",
     ];
-    let light = vec![[3.4e38, 3.4e38, 3.4e38]; 4];
-    std::fs::write(&input, glb(&positions, &light, &[[0, 2, 1], [0, 3, 2]])).unwrap();
-    let out = dir.join("out");
-    let outcome = bake(
-        &input,
-        &out,
-        &["--tonemap", "reinhard", "--quantity", "illuminance"],
+    case("reinhard_max", &input, &args, |outcome, out| {
+        assert_finite_outputs(out, outcome);
+        assert!(out.join("atlas_00.exr").exists());
+        let atlas = image::open(out.join("atlas_00.png")).unwrap().to_rgb8();
+        let dark = atlas
+            .pixels()
+            .filter(|p| p.0.iter().any(|&c| c < 250))
+            .count();
+        assert_eq!(dark, 0, "{dark} texels below white");
+    });
+}
+
+/// A mesh of `triangles` small triangles placed by 100,000 nodes.
+fn instanced(triangles: u32) -> Input {
+    let mut positions = Vec::new();
+    let mut list = Vec::new();
+    for i in 0..triangles {
+        let x = i as f32;
+        positions.extend([[x, 0.0, 0.0], [x + 1.0, 0.0, 0.0], [x, 0.0, 1.0]]);
+        list.push([3 * i, 3 * i + 2, 3 * i + 1]);
+    }
+    let mut input = Input::new(positions, &list);
+    input.instances = 100_000;
+    input
+}
+
+/// Issue 10: 100,000 nodes instancing one 1,024-triangle mesh: 102.4 M triangles from a file of
+/// about a megabyte. Refused from the declared counts at the default limit, before any geometry
+/// is placed (placing it would take gigabytes).
+#[test]
+fn a_hundred_thousand_instances_exceed_the_default_limit() {
+    case("instances_1024", &instanced(1024), &[], |outcome, _| {
+        outcome.assert_error(3, &["102400000 triangles", "50000000", "--max-triangles"])
+    });
+}
+
+/// Issue 10: 100,000 nodes × a 128-triangle mesh (12.8 M) under `--max-triangles 1000000`.
+#[test]
+fn a_hundred_thousand_instances_exceed_a_lowered_limit() {
+    let args = ["--max-triangles", "1000000"];
+    case("instances_128", &instanced(128), &args, |outcome, _| {
+        outcome.assert_error(3, &["12800000 triangles", "1000000", "--max-triangles"])
+    });
+}
+
+/// Issue 10: a FIFO named as an image file. Reading it would block until a writer comes (never):
+/// the reader accepts only regular files and refuses it as invalid input.
+#[cfg(unix)]
+#[test]
+fn a_fifo_as_the_image_file_is_refused_not_read() {
+    let dir = folder("fifo");
+    let fifo = dir.join("texture.png");
+    let made = Command::new("mkfifo").arg(&fifo).status().unwrap();
+    assert!(made.success(), "mkfifo failed");
+    let mut input = textured_quad([1.0, 0.0]);
+    input.texture.as_mut().unwrap().1 = Image::Uri("texture.png".to_string());
+    let path = dir.join("in.glb");
+    std::fs::write(&path, input.glb()).unwrap();
+    run("fifo image", &dir, &path, &[], |outcome, _| {
+        outcome.assert_error(4, &["image 0", "\"texture.png\"", "not a regular file"])
+    });
+}
+
+/// Issue 10: one TEXCOORD_0 value of 3·10³⁸ on a textured 1 m² quad: its triangle would ask for
+/// a texel far below any resolution f32 can address. Dropped and counted; the other bakes.
+#[test]
+fn a_texture_coordinate_of_3e38_drops_its_triangle() {
+    case(
+        "uv_3e38",
+        &textured_quad([3e38, 0.0]),
+        &[],
+        |outcome, out| {
+            assert_finite_outputs(out, outcome);
+            let warnings = outcome.warnings();
+            assert!(
+            warnings.contains(&"lumatlas: warning: 1 triangles with texture coordinates beyond ±65536 dropped"),
+            "{}",
+            outcome.stderr
+        );
+        },
     );
-    assert_finite_outputs(&out, &outcome);
-    let atlas = image::open(out.join("atlas_00.png")).unwrap().to_rgb8();
-    let dark = atlas
-        .pixels()
-        .filter(|p| p.0.iter().any(|&c| c < 250))
-        .count();
-    assert_eq!(dark, 0, "{dark} texels below white");
-    clean(&dir);
+}
+
+/// Issue 10: u = 10⁶ on one vertex: the texture repeats a million times across the triangle, and
+/// matching its texels once filled 9 atlases of 2048². Beyond ±65536 the triangle is dropped
+/// (counted), and the rest bakes into a small atlas.
+#[test]
+fn a_texture_coordinate_of_1e6_does_not_fill_the_atlases() {
+    case("uv_1e6", &textured_quad([1e6, 0.0]), &[], |outcome, out| {
+        assert_finite_outputs(out, outcome);
+        assert!(outcome
+            .stderr
+            .contains("warning: 1 triangles with texture coordinates"));
+        assert_eq!(atlases(out), 1);
+    });
+}
+
+/// Just inside the limit (u = 60,000, texels of 4 µm to match the texture): the texel is never
+/// finer than `--finest-texel` allows the budget, so the quad still fits one atlas.
+#[test]
+fn a_texture_coordinate_of_6e4_does_not_fill_the_atlases() {
+    case("uv_6e4", &textured_quad([6e4, 0.0]), &[], |outcome, out| {
+        assert_finite_outputs(out, outcome);
+        assert!(atlases(out) <= 2, "{} atlases", atlases(out));
+    });
+}
+
+/// The atlases a bake wrote, by its report.
+fn atlases(out: &Path) -> usize {
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    report["atlases"].as_array().unwrap().len()
 }
