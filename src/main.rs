@@ -343,6 +343,21 @@ fn write_failure(path: &Path, e: lumatlas::write::WriteError) -> BakeError {
     }
 }
 
+/// Loads the scene; on failure the warnings counted before it come first (a file of lines only
+/// fails with "no triangles", and the skipped lines say why).
+fn load(input: &Path, options: &LoadOptions) -> Result<lumatlas::Scene, Failure> {
+    lumatlas::scene::read::load_counting(input, options).map_err(|failed| {
+        print_warnings(&failed.warnings);
+        Failure::from((failed.error.kind(), failed.error))
+    })
+}
+
+fn print_warnings(warnings: &lumatlas::scene::Warnings) {
+    for warning in warnings.lines() {
+        eprintln!("lumatlas: warning: {warning}");
+    }
+}
+
 /// Bakes `input` into `target` as one unit: every check that needs no work (the input is a
 /// regular file, the output location is usable) comes first, the files are written into a
 /// staging folder, and [`lumatlas::outdir::Staging::commit`] moves them into place only once all
@@ -362,7 +377,7 @@ fn bake(
         bar: std::sync::OnceLock::new(),
     };
     let start = Instant::now();
-    let scene = lumatlas::scene::load(input, &settings.input).map_err(|e| (e.kind(), e))?;
+    let scene = load(input, &settings.input)?;
     let load_s = start.elapsed().as_secs_f64();
     observer.line(&format!(
         "load: {} triangles, {} vertices, {} materials ({load_s:.2} s)",
@@ -370,9 +385,7 @@ fn bake(
         scene.vertices.len(),
         scene.materials.len()
     ));
-    for warning in scene.warnings.lines() {
-        eprintln!("lumatlas: warning: {warning}");
-    }
+    print_warnings(&scene.warnings);
 
     // The method: atlases of the quantity, for VRML and the unlit glTF.
     let hdr = settings.output.hdr;
@@ -527,8 +540,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 input: input_args.options(),
                 ..Settings::default()
             };
-            let scene =
-                lumatlas::scene::load(&input, &settings.input).map_err(|e| (e.kind(), e))?;
+            let scene = load(&input, &settings.input)?;
             println!("{}", input.display());
             println!("{}", lumatlas::inspect::summarize(&scene));
             Ok(())

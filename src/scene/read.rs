@@ -75,6 +75,30 @@ pub fn check_input(path: &Path) -> Result<(), LoadError> {
 
 /// Loads a glTF or GLB file into a [`Scene`].
 pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
+    load_counting(path, options).map_err(|failed| failed.error)
+}
+
+/// A failed [`load_counting`]: the error, and the warnings counted before it.
+#[derive(Debug)]
+pub struct Failed {
+    pub error: LoadError,
+    pub warnings: Warnings,
+}
+
+/// [`load`], and on failure the warnings counted before it: a file whose only primitives are
+/// lines fails with "no triangles", and the skipped lines are why. (Only that failure carries
+/// them; any other error is about the file itself, and its warnings are empty.)
+pub fn load_counting(path: &Path, options: &LoadOptions) -> Result<Scene, Box<Failed>> {
+    let mut warnings = Warnings::default();
+    load_into(path, options, &mut warnings).map_err(|error| Box::new(Failed { error, warnings }))
+}
+
+/// [`load`], leaving in `counted` what the scene's warnings were when it found no triangles.
+fn load_into(
+    path: &Path,
+    options: &LoadOptions,
+    counted: &mut Warnings,
+) -> Result<Scene, LoadError> {
     // Step 1 - parse the document and resolve its buffers. Only a regular file: reading a
     // FIFO or a device would block or never end.
     check_input(path)?;
@@ -156,6 +180,7 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
         ..
     } = reader;
     if staging.triangles.is_empty() {
+        *counted = warnings;
         return Err(LoadError::NoTriangles {
             path: path.to_path_buf(),
         });
@@ -187,6 +212,7 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
     });
     warnings.degenerate_triangles += before - triangles.len();
     if triangles.is_empty() {
+        *counted = warnings;
         return Err(LoadError::NoTriangles {
             path: path.to_path_buf(),
         });
