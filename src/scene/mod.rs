@@ -8,7 +8,8 @@
 //!
 //! # Guarantees after [`read::load`] returns
 //! Later stages rely on these and never re-check them:
-//! - every position, normal, texture coordinate and illuminance value is finite;
+//! - every position, normal, texture coordinate and illuminance value is finite, and every world
+//!   position lies within ±[`read::MAX_COORDINATE`] of the world origin;
 //! - every normal has unit length;
 //! - illuminance is non-negative and at most [`read::MAX_ILLUMINANCE`] (lux, RGB; a SCALAR
 //!   input is copied to all three channels);
@@ -163,7 +164,8 @@ pub struct Warnings {
     /// Triangles with a non-finite vertex position; dropped.
     pub non_finite_positions: usize,
     /// Triangles with a vertex far outside the rest of the scene (see
-    /// [`read::OUTLIER_FACTOR`]); dropped, so one stray vertex cannot inflate the extent.
+    /// [`read::OUTLIER_FACTOR`]) or beyond ±[`read::MAX_COORDINATE`]; dropped, so one stray
+    /// vertex cannot inflate the extent, and no length overflows f32.
     pub outlier_positions: usize,
     /// Triangles with a texture coordinate beyond ±[`read::MAX_UV`], where f32 cannot address
     /// a texel; dropped.
@@ -199,7 +201,7 @@ impl Warnings {
             ),
             (
                 self.outlier_positions,
-                "triangles with a vertex far outside the rest of the scene dropped",
+                "triangles with a vertex far outside the rest of the scene (or beyond ±1e10 m) dropped",
             ),
             (
                 self.outlier_uvs,

@@ -244,6 +244,12 @@ fn load_into(
 /// 1 m, so a 20 m building keeps whatever lies within 20 km of it.
 pub const OUTLIER_FACTOR: f64 = 1000.0;
 
+/// Largest world coordinate kept, metres: a vertex beyond it is an outlier whatever the rest of
+/// the scene. Buildings and sites, even in geocentric coordinates, lie within 10⁷ m; beyond
+/// 10¹⁰ m no scene is meant, and the stages' f32 squares of lengths (areas, the VRML viewpoint's
+/// distance) stay finite only below about 1.8·10¹⁹ m (a 10³⁸ m grid wrote an infinite viewpoint).
+pub const MAX_COORDINATE: f64 = 1e10;
+
 /// Largest texture coordinate magnitude kept: beyond 2¹⁶, f32 steps are 1/128 or coarser, two
 /// texels of a 256² texture, and a triangle there asks stage 2 for absurd resolutions.
 pub const MAX_UV: f32 = 65536.0;
@@ -307,7 +313,10 @@ fn drop_outliers(
         .map(|a| quantile(a, 0.75) - quantile(a, 0.25))
         .fold(1.0, f64::max);
     let reach = OUTLIER_FACTOR * extent;
-    let far = |v: u32| (world[v as usize] - median).abs().max_element() > reach;
+    let far = |v: u32| {
+        let p = world[v as usize];
+        (p - median).abs().max_element() > reach || p.abs().max_element() > MAX_COORDINATE
+    };
     let unaddressable = |v: u32| uv[v as usize].abs().max_element() > MAX_UV;
     triangles.retain(|t| {
         if t.vertices.iter().any(|&v| far(v)) {
