@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+use lumatlas::scene::read::MAX_COORDINATE;
 use serde_json::json;
 
 /// Past this, the case counts as hung (the cases take well under a second in release mode).
@@ -620,4 +621,115 @@ fn atlases(out: &Path) -> usize {
     let report: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
     report["atlases"].as_array().unwrap().len()
+}
+
+/// An n × n grid of 2n² triangles over [0, size]² in the y = 0 plane, at `x0` along x.
+fn grid(n: u32, size: f32, x0: f32) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+    let mut positions = Vec::new();
+    for j in 0..=n {
+        for i in 0..=n {
+            let (x, z) = (i as f32 / n as f32 * size, j as f32 / n as f32 * size);
+            positions.push([x0 + x, 0.0, z]);
+        }
+    }
+    let v = |i: u32, j: u32| j * (n + 1) + i;
+    let mut triangles = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            triangles.push([v(i, j), v(i, j + 1), v(i + 1, j)]);
+            triangles.push([v(i + 1, j), v(i, j + 1), v(i + 1, j + 1)]);
+        }
+    }
+    (positions, triangles)
+}
+
+/// Issue 10: positions near 10³⁸: a 3,200-triangle grid 10³⁸ m across. Baked, its f32 lengths
+/// squared overflowed (scene.wrl's viewpoint was "inf inf inf", its orientation NaN). Every
+/// vertex lies beyond [`MAX_COORDINATE`] (10¹⁰ m), so every triangle is dropped, counted, and
+/// nothing is left to bake.
+#[test]
+fn a_grid_10e38_metres_across() {
+    let (positions, triangles) = grid(40, 1e38, 0.0);
+    case(
+        "grid_1e38",
+        &Input::new(positions, &triangles),
+        &[],
+        |outcome, _| {
+            outcome.assert_error(4, &["no triangles"]);
+            let warning = "lumatlas: warning: 3200 triangles with a vertex far outside the rest";
+            assert!(outcome.stderr.contains(warning), "{}", outcome.stderr);
+        },
+    );
+}
+
+/// Just inside [`MAX_COORDINATE`]: a 3,200-triangle grid 0.99·10¹⁰ m across, under a small budget
+/// (at the default one, its one chart renders 268 M texels, bounded but a minute's work).
+/// Lengths squared in f32 stay finite, so every output is.
+#[test]
+fn a_grid_at_the_coordinate_bound_bakes_finite() {
+    let (positions, triangles) = grid(40, 0.99 * MAX_COORDINATE as f32, 0.0);
+    let args = ["--atlases", "1", "--atlas-size", "256"];
+    case(
+        "grid_1e10",
+        &Input::new(positions, &triangles),
+        &args,
+        |outcome, out| assert_finite_outputs(out, outcome),
+    );
+}
+
+/// Issue 10: a normal 1 m grid and, in the same mesh, one triangle near 10³⁸ m.
+#[test]
+fn one_triangle_near_10e38_beside_a_normal_grid() {
+    let (mut positions, mut triangles) = grid(10, 1.0, 0.0);
+    let n = positions.len() as u32;
+    positions.extend([[1e38, 0.0, 0.0], [1e38, 0.0, 1e37], [1.1e38, 0.0, 0.0]]);
+    triangles.push([n, n + 1, n + 2]);
+    case(
+        "one_1e38",
+        &Input::new(positions, &triangles),
+        &[],
+        |outcome, out| {
+            assert_finite_outputs(out, outcome);
+            let warning = "lumatlas: warning: 1 triangles with a vertex far outside the rest";
+            assert!(outcome.stderr.contains(warning), "{}", outcome.stderr);
+        },
+    );
+}
+
+/// Issue 10: a 20 µm triangle at x = 0 in a mesh that reaches x = 2000: recentred on x = 1000,
+/// where f32 resolves 61 µm, its corners collapse. Without simplification (which would have
+/// hidden it) nothing may divide by its zero area.
+#[test]
+fn a_twenty_micrometre_triangle_that_collapses_in_f32() {
+    let (mut positions, mut triangles) = grid(2, 1.0, 0.0);
+    let (far, far_triangles) = grid(2, 1.0, 1999.0);
+    let n = positions.len() as u32;
+    positions.extend(far);
+    triangles.extend(far_triangles.iter().map(|t| t.map(|v| v + n)));
+    let n = positions.len() as u32;
+    positions.extend([[0.0, 0.5, 0.5], [2e-5, 0.5, 0.5], [0.0, 0.5, 0.50002]]);
+    triangles.push([n, n + 2, n + 1]);
+    let input = Input::new(positions, &triangles);
+    let args = ["--simplify-error", "0"];
+    case("twenty_um", &input, &args, |outcome, out| {
+        assert_finite_outputs(out, outcome);
+        let warning = "lumatlas: warning: 1 degenerate triangles dropped";
+        assert!(outcome.stderr.contains(warning), "{}", outcome.stderr);
+    });
+}
+
+/// Issue 10: a file whose only primitive is LINES: nothing to bake, and the skipped lines say
+/// why, before the error.
+#[test]
+fn only_lines_is_an_error_after_the_warning() {
+    let mut input = quad();
+    input.indices = vec![0, 1, 1, 2, 2, 3, 3, 0];
+    input.mode = 1;
+    case("lines", &input, &[], |outcome, _| {
+        outcome.assert_error(4, &["no triangles"]);
+        let warning = "lumatlas: warning: 1 point/line primitives skipped";
+        let at = |line: &str| outcome.stderr.find(line);
+        assert!(at(warning).is_some(), "{}", outcome.stderr);
+        assert!(at(warning) < at("lumatlas: error:"), "{}", outcome.stderr);
+    });
 }
