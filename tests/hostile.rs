@@ -226,9 +226,15 @@ fn bake(input: &Path, out: &Path, args: &[&str]) -> Outcome {
 /// once `check` has passed (a failed case's folder stays for a look).
 fn case(name: &str, input: &Input, args: &[&str], check: impl FnOnce(&Outcome, &Path)) {
     let dir = folder(name);
+    let path = write_input(&dir, input);
+    run(name, &dir, &path, args, check);
+}
+
+/// Writes `input` as `dir`/in.glb.
+fn write_input(dir: &Path, input: &Input) -> PathBuf {
     let path = dir.join("in.glb");
     std::fs::write(&path, input.glb()).unwrap();
-    run(name, &dir, &path, args, check);
+    path
 }
 
 /// Bakes `input` into `dir`/out, checks, reports the seconds and cleans up (see [`case`]).
@@ -565,8 +571,7 @@ fn a_fifo_as_the_image_file_is_refused_not_read() {
     assert!(made.success(), "mkfifo failed");
     let mut input = textured_quad([1.0, 0.0]);
     input.texture.as_mut().unwrap().1 = Image::Uri("texture.png".to_string());
-    let path = dir.join("in.glb");
-    std::fs::write(&path, input.glb()).unwrap();
+    let path = write_input(&dir, &input);
     run("fifo image", &dir, &path, &[], |outcome, _| {
         outcome.assert_error(4, &["image 0", "\"texture.png\"", "not a regular file"])
     });
@@ -732,4 +737,125 @@ fn only_lines_is_an_error_after_the_warning() {
         assert!(at(warning).is_some(), "{}", outcome.stderr);
         assert!(at(warning) < at("lumatlas: error:"), "{}", outcome.stderr);
     });
+}
+
+/// Issue 10, the message cases through the binary: each committed file of tests/bad/ fails
+/// with one `lumatlas: error:` line naming the file and the defect, and its kind's exit code
+/// (tests/reader.rs checks the same wording at the library level).
+#[test]
+fn bad_files_fail_with_one_clear_line_and_their_exit_code() {
+    let cases: &[(&str, i32, &[&str])] = &[
+        (
+            "stride_short.gltf",
+            4,
+            &["bufferView 0 has byteStride 8", "its 12-byte element"],
+        ),
+        (
+            "index_count_zero.gltf",
+            4,
+            &["accessor 2 (indices) has no elements"],
+        ),
+        ("image_text_png.gltf", 4, &["image 0: cannot decode"]),
+        (
+            "quantization_required.gltf",
+            5,
+            &["requires the glTF extension KHR_mesh_quantization"],
+        ),
+    ];
+    let bad = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bad");
+    for (name, code, words) in cases {
+        let dir = folder(&format!("bad_{name}"));
+        run(name, &dir, &bad.join(name), &[], |outcome, out| {
+            assert_eq!(outcome.stderr.lines().count(), 1, "{}", outcome.stderr);
+            assert!(outcome.stderr.starts_with("lumatlas: error: "));
+            let mut words = words.to_vec();
+            words.push(name);
+            outcome.assert_error(*code, &words);
+            assert!(!out.exists(), "a failed bake leaves no output folder");
+        });
+    }
+}
+
+/// Issue 10, "a test scans every file": every output kind a bake can write, on a textured quad:
+/// EXR atlases (--hdr), the lightmap mode's glTF, lightmap and texture PNGs, both together, and
+/// the GLB.
+#[test]
+fn every_output_kind_is_finite() {
+    let runs: &[(&str, &[&str], &[&str])] = &[
+        (
+            "hdr",
+            &["--hdr"],
+            &["atlas_00.exr", "scene.gltf", "scene.bin"],
+        ),
+        (
+            "lightmap",
+            &["--gltf-mode", "lightmap"],
+            &["lightmap_00.png", "texture_00.png", "scene.gltf"],
+        ),
+        (
+            "lightmap_hdr_glb",
+            &["--gltf-mode", "lightmap", "--hdr", "--glb"],
+            &[
+                "atlas_00.exr",
+                "lightmap_00.png",
+                "texture_00.png",
+                "scene.glb",
+            ],
+        ),
+    ];
+    for (name, args, files) in runs {
+        let input = textured_quad([1.0, 0.0]);
+        case(&format!("kinds_{name}"), &input, args, |outcome, out| {
+            assert_finite_outputs(out, outcome);
+            for file in *files {
+                assert!(out.join(file).exists(), "{name}: no {file}");
+            }
+        });
+    }
+}
+
+/// The scan itself: each check fails on a NaN or infinity in its kind of file, and the whole
+/// scan fails on a file kind it does not know.
+#[test]
+fn the_finite_scan_finds_what_it_looks_for() {
+    let fails = |f: &dyn Fn()| std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).is_err();
+    assert!(fails(&|| assert_finite_text("t", "point [ 1 NaN 2 ]")));
+    assert!(fails(&|| assert_finite_text("t", "position -inf 0 0")));
+    assert!(fails(&|| assert_finite_text("t", "{\"a\": 1e999}")));
+    assert!(!fails(&|| assert_finite_text("t", "point [ 1 -2.5 3e7 ]")));
+    assert!(fails(&|| assert_finite_json(
+        "j",
+        "",
+        &json!({ "a": [1, null] })
+    )));
+    let gltf = json!({
+        "bufferViews": [{ "byteOffset": 4, "byteLength": 8 }],
+        "accessors": [{ "bufferView": 0, "componentType": 5126 }]
+    });
+    let bin: Vec<u8> = [0.0, 1.0, f32::NAN]
+        .iter()
+        .flat_map(|f| f.to_le_bytes())
+        .collect();
+    assert!(fails(&|| assert_finite_accessors("g", &gltf, &bin)));
+    // Only the view's bytes are floats: a NaN before its offset is some other data.
+    let bin: Vec<u8> = [f32::NAN, 1.0, 2.0]
+        .iter()
+        .flat_map(|f| f.to_le_bytes())
+        .collect();
+    assert!(!fails(&|| assert_finite_accessors("g", &gltf, &bin)));
+
+    let dir = folder("scan");
+    let exr = dir.join("nan.exr");
+    exr::prelude::write_rgb_file(&exr, 2, 2, |x, _| (x as f32, f32::INFINITY, 0.0)).unwrap();
+    assert!(fails(&|| assert_finite_exr(&exr)));
+    let ok = dir.join("ok.exr");
+    exr::prelude::write_rgb_file(&ok, 2, 2, |x, y| (x as f32, y as f32, 0.5)).unwrap();
+    assert!(!fails(&|| assert_finite_exr(&ok)));
+
+    let out = dir.join("out");
+    let outcome = bake(&write_input(&dir, &quad()), &out, &[]);
+    assert!(!fails(&|| assert_finite_outputs(&out, &outcome)));
+    std::fs::write(out.join("notes.txt"), "a new kind of output").unwrap();
+    assert!(fails(&|| assert_finite_outputs(&out, &outcome)));
+    let _ = std::fs::remove_dir_all(&dir);
 }
