@@ -271,22 +271,21 @@ fn assert_finite_outputs(out: &Path, outcome: &Outcome) {
             // 8-bit samples cannot be NaN; decoding checks the file is whole.
             "png" => drop(image::open(&path).unwrap_or_else(|e| panic!("{name}: {e}"))),
             "gltf" => {
-                let json: serde_json::Value =
-                    serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
-                let uri = json["buffers"][0]["uri"].as_str().unwrap().to_string();
-                let bin = std::fs::read(out.join(&uri)).unwrap();
-                assert_finite_accessors(name, &json, &bin);
-                buffers_checked.push(uri);
+                let json = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+                let bins = assert_finite_accessors(out, name, &json, None);
+                buffers_checked.extend(bins);
             }
             "glb" => {
                 let bytes = std::fs::read(&path).unwrap();
                 let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
                 let json = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
-                assert_finite_accessors(name, &json, &bytes[20 + json_len + 8..]);
+                let chunk = &bytes[20 + json_len + 8..];
+                let bins = assert_finite_accessors(out, name, &json, Some(chunk));
+                buffers_checked.extend(bins);
             }
             "bin" => {}
             "wrl" => assert_finite_text(name, &std::fs::read_to_string(&path).unwrap()),
-            "json" => {
+            "json" if name == "report.json" => {
                 let text = std::fs::read_to_string(&path).unwrap();
                 assert_finite_text(name, &text);
                 let json: serde_json::Value = serde_json::from_str(&text).unwrap();
@@ -301,8 +300,27 @@ fn assert_finite_outputs(out: &Path, outcome: &Outcome) {
     }
 }
 
-/// Every FLOAT accessor's data in `bin` (a GLB's BIN chunk or a glTF's buffer) is finite.
-fn assert_finite_accessors(name: &str, json: &serde_json::Value, bin: &[u8]) {
+/// Every FLOAT accessor's data is finite, read from its buffer: a file beside the glTF (its
+/// uri, returned) or the GLB's BIN chunk.
+fn assert_finite_accessors(
+    out: &Path,
+    name: &str,
+    json: &serde_json::Value,
+    chunk: Option<&[u8]>,
+) -> Vec<String> {
+    let mut uris = Vec::new();
+    let buffers: Vec<Vec<u8>> = json["buffers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| match b["uri"].as_str() {
+            Some(uri) => {
+                uris.push(uri.to_string());
+                std::fs::read(out.join(uri)).unwrap_or_else(|e| panic!("{name}: {uri}: {e}"))
+            }
+            None => chunk.expect("a buffer without uri is the GLB's").to_vec(),
+        })
+        .collect();
     let views = json["bufferViews"].as_array().unwrap();
     let floats = json["accessors"]
         .as_array()
@@ -314,6 +332,7 @@ fn assert_finite_accessors(name: &str, json: &serde_json::Value, bin: &[u8]) {
         let offset = view["byteOffset"].as_u64().unwrap_or(0) as usize;
         let start = offset + accessor["byteOffset"].as_u64().unwrap_or(0) as usize;
         let end = offset + view["byteLength"].as_u64().unwrap() as usize;
+        let bin = &buffers[view["buffer"].as_u64().unwrap() as usize];
         for w in bin[start..end].chunks_exact(4) {
             let f = f32::from_le_bytes(w.try_into().unwrap());
             assert!(f.is_finite(), "{name} holds {f}");
@@ -321,6 +340,7 @@ fn assert_finite_accessors(name: &str, json: &serde_json::Value, bin: &[u8]) {
     }
     // The JSON's own numbers (min/max, factors, intensities) too.
     assert_finite_json(name, "", json);
+    uris
 }
 
 /// Text (VRML, JSON): every number finite, and no NaN or infinity spelled out as a value (Rust
@@ -829,20 +849,27 @@ fn the_finite_scan_finds_what_it_looks_for() {
         &json!({ "a": [1, null] })
     )));
     let gltf = json!({
-        "bufferViews": [{ "byteOffset": 4, "byteLength": 8 }],
+        "buffers": [{ "byteLength": 12 }],
+        "bufferViews": [{ "buffer": 0, "byteOffset": 4, "byteLength": 8 }],
         "accessors": [{ "bufferView": 0, "componentType": 5126 }]
     });
-    let bin: Vec<u8> = [0.0, 1.0, f32::NAN]
-        .iter()
-        .flat_map(|f| f.to_le_bytes())
-        .collect();
-    assert!(fails(&|| assert_finite_accessors("g", &gltf, &bin)));
+    let floats = |f: [f32; 3]| -> Vec<u8> { f.iter().flat_map(|f| f.to_le_bytes()).collect() };
+    let bin = floats([0.0, 1.0, f32::NAN]);
+    let here = Path::new(".");
+    assert!(fails(&|| drop(assert_finite_accessors(
+        here,
+        "g",
+        &gltf,
+        Some(&bin)
+    ))));
     // Only the view's bytes are floats: a NaN before its offset is some other data.
-    let bin: Vec<u8> = [f32::NAN, 1.0, 2.0]
-        .iter()
-        .flat_map(|f| f.to_le_bytes())
-        .collect();
-    assert!(!fails(&|| assert_finite_accessors("g", &gltf, &bin)));
+    let bin = floats([f32::NAN, 1.0, 2.0]);
+    assert!(!fails(&|| drop(assert_finite_accessors(
+        here,
+        "g",
+        &gltf,
+        Some(&bin)
+    ))));
 
     let dir = folder("scan");
     let exr = dir.join("nan.exr");
