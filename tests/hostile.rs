@@ -886,3 +886,19 @@ fn the_finite_scan_finds_what_it_looks_for() {
     assert!(fails(&|| assert_finite_outputs(&out, &outcome)));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 10, "every case finishes within seconds", for size alone: one 1 km² quad of two
+/// triangles (or any grid up to [`MAX_COORDINATE`]) at the default settings. Stage 2 renders up
+/// to the scene cap, 4 × 16 × 2048² = 268 M texels, and stage 3 builds error curves for all 81
+/// tiles: 17 s + 31 s on two cores, past the hang timeout.
+#[test]
+#[ignore = "stage 2 renders the whole 268 M-texel cap before compressing (chart_texture.rs, compress.rs): about 50 s"]
+fn a_square_kilometre_quad_bakes_within_seconds() {
+    let (positions, triangles) = grid(1, 1000.0, 0.0);
+    case(
+        "quad_1km",
+        &Input::new(positions, &triangles),
+        &[],
+        |outcome, out| assert_finite_outputs(out, outcome),
+    );
+}
