@@ -631,8 +631,9 @@ fn a_texture_coordinate_of_1e6_does_not_fill_the_atlases() {
     });
 }
 
-/// Just inside the limit (u = 60,000, texels of 4 µm to match the texture): the texel is never
-/// finer than `--finest-texel` allows the budget, so the quad still fits one atlas.
+/// Just inside the limit, u = 60,000: the texture is stretched along u alone, so its density
+/// grows only as √u (about 1 mm texels on that triangle, 2 mm over the chart's area-weighted
+/// mean), and the quad fits one atlas (1024² when measured).
 #[test]
 fn a_texture_coordinate_of_6e4_does_not_fill_the_atlases() {
     case("uv_6e4", &textured_quad([6e4, 0.0]), &[], |outcome, out| {
@@ -673,7 +674,7 @@ fn grid(n: u32, size: f32, x0: f32) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
 /// vertex lies beyond [`MAX_COORDINATE`] (10¹⁰ m), so every triangle is dropped, counted, and
 /// nothing is left to bake.
 #[test]
-fn a_grid_10e38_metres_across() {
+fn a_grid_1e38_metres_across() {
     let (positions, triangles) = grid(40, 1e38, 0.0);
     case(
         "grid_1e38",
@@ -704,7 +705,7 @@ fn a_grid_at_the_coordinate_bound_bakes_finite() {
 
 /// Issue 10: a normal 1 m grid and, in the same mesh, one triangle near 10³⁸ m.
 #[test]
-fn one_triangle_near_10e38_beside_a_normal_grid() {
+fn one_triangle_near_1e38_beside_a_normal_grid() {
     let (mut positions, mut triangles) = grid(10, 1.0, 0.0);
     let n = positions.len() as u32;
     positions.extend([[1e38, 0.0, 0.0], [1e38, 0.0, 1e37], [1.1e38, 0.0, 0.0]]);
