@@ -745,18 +745,28 @@ fn a_twenty_micrometre_triangle_that_collapses_in_f32() {
 }
 
 /// Issue 10: a file whose only primitive is LINES: nothing to bake, and the skipped lines say
-/// why, before the error.
+/// why, before the error (the warnings were printed only after a successful load).
 #[test]
 fn only_lines_is_an_error_after_the_warning() {
     let mut input = quad();
     input.indices = vec![0, 1, 1, 2, 2, 3, 3, 0];
     input.mode = 1;
-    case("lines", &input, &[], |outcome, _| {
+    case("lines", &input, &[], |outcome, out| {
         outcome.assert_error(4, &["no triangles"]);
         let warning = "lumatlas: warning: 1 point/line primitives skipped";
         let at = |line: &str| outcome.stderr.find(line);
         assert!(at(warning).is_some(), "{}", outcome.stderr);
         assert!(at(warning) < at("lumatlas: error:"), "{}", outcome.stderr);
+        // `inspect` reads the file the same way, and says the same.
+        let input = out.parent().unwrap().join("in.glb");
+        let inspect = Command::new(env!("CARGO_BIN_EXE_lumatlas"))
+            .arg("inspect")
+            .arg(&input)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&inspect.stderr);
+        assert_eq!(inspect.status.code(), Some(4), "{stderr}");
+        assert!(stderr.starts_with(warning), "{stderr}");
     });
 }
 
