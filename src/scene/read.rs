@@ -114,6 +114,30 @@ pub fn check_input(path: &Path) -> Result<(), LoadError> {
 
 /// Loads a glTF or GLB file into a [`Scene`].
 pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
+    load_counting(path, options).map_err(|failed| failed.error)
+}
+
+/// A failed [`load_counting`]: the error, and the warnings counted before it.
+#[derive(Debug)]
+pub struct Failed {
+    pub error: LoadError,
+    pub warnings: Warnings,
+}
+
+/// [`load`], and on failure the warnings counted before it: a file whose only primitives are
+/// lines fails with "no triangles", and the skipped lines are why. (Only that failure carries
+/// them; any other error is about the file itself, and its warnings are empty.)
+pub fn load_counting(path: &Path, options: &LoadOptions) -> Result<Scene, Box<Failed>> {
+    let mut warnings = Warnings::default();
+    load_into(path, options, &mut warnings).map_err(|error| Box::new(Failed { error, warnings }))
+}
+
+/// [`load`], leaving in `counted` what the scene's warnings were when it found no triangles.
+fn load_into(
+    path: &Path,
+    options: &LoadOptions,
+    counted: &mut Warnings,
+) -> Result<Scene, LoadError> {
     // Step 1 - parse the document and resolve its buffers. Only a regular file: reading a
     // FIFO or a device would block or never end.
     check_input(path)?;
@@ -218,6 +242,7 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
         ..
     } = reader;
     if staging.triangles.is_empty() {
+        *counted = warnings;
         return Err(LoadError::NoTriangles {
             path: path.to_path_buf(),
         });
@@ -249,6 +274,7 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
     });
     warnings.degenerate_triangles += before - triangles.len();
     if triangles.is_empty() {
+        *counted = warnings;
         return Err(LoadError::NoTriangles {
             path: path.to_path_buf(),
         });
@@ -279,6 +305,12 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, LoadError> {
 /// it. The typical extent is the largest per-axis interquartile range of the vertices, at least
 /// 1 m, so a 20 m building keeps whatever lies within 20 km of it.
 pub const OUTLIER_FACTOR: f64 = 1000.0;
+
+/// Largest world coordinate kept, metres: a vertex beyond it is an outlier whatever the rest of
+/// the scene. Buildings and sites, even in geocentric coordinates, lie within 10⁷ m; beyond
+/// 10¹⁰ m no scene is meant, and the stages' f32 squares of lengths (areas, the VRML viewpoint's
+/// distance) stay finite only below about 1.8·10¹⁹ m (a 10³⁸ m grid wrote an infinite viewpoint).
+pub const MAX_COORDINATE: f64 = 1e10;
 
 /// Largest texture coordinate magnitude kept: beyond 2¹⁶, f32 steps are 1/128 or coarser, two
 /// texels of a 256² texture, and a triangle there asks stage 2 for absurd resolutions.
@@ -343,7 +375,10 @@ fn drop_outliers(
         .map(|a| quantile(a, 0.75) - quantile(a, 0.25))
         .fold(1.0, f64::max);
     let reach = OUTLIER_FACTOR * extent;
-    let far = |v: u32| (world[v as usize] - median).abs().max_element() > reach;
+    let far = |v: u32| {
+        let p = world[v as usize];
+        (p - median).abs().max_element() > reach || p.abs().max_element() > MAX_COORDINATE
+    };
     let unaddressable = |v: u32| uv[v as usize].abs().max_element() > MAX_UV;
     triangles.retain(|t| {
         if t.vertices.iter().any(|&v| far(v)) {
