@@ -20,6 +20,12 @@ pub enum OutdirError {
     NotAFolder(PathBuf),
     #[error("the output folder {path} holds files no earlier bake recorded ({names}); choose an empty folder or pass --force to replace only lumatlas's outputs")]
     Foreign { path: PathBuf, names: String },
+    #[error("cannot write the output folder {target} into {parent}: {source}")]
+    Create {
+        target: PathBuf,
+        parent: PathBuf,
+        source: std::io::Error,
+    },
     #[error("cannot use the output folder {path}: {source}")]
     Io {
         path: PathBuf,
@@ -127,10 +133,15 @@ pub fn prepare(target: &Path, input: &Path, force: bool) -> Result<Staging, Outd
         created,
         committed: false,
     };
-    if let Err(e) = std::fs::create_dir(&staging) {
-        // Nothing to remove but the parents.
+    if let Err(source) = std::fs::create_dir(&staging) {
+        // Nothing to remove but the parents. The message names what the user named, not the
+        // hidden staging folder.
         unit.staging = PathBuf::new();
-        return Err(io(&staging)(e));
+        return Err(OutdirError::Create {
+            target: unit.target.clone(),
+            parent,
+            source,
+        });
     }
     Ok(unit)
 }
