@@ -45,7 +45,7 @@ pub mod write;
 pub mod xatlas_charts;
 
 use std::collections::BTreeMap;
-use std::sync::atomic::AtomicU64;
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
@@ -215,12 +215,44 @@ pub fn bake(
         (i, fitted)
     };
     // The output mesh the VRML and unlit glTF writers write, simplified, and the error's probes
-    // on it: the error is measured on it, so it must exist before the first atlas is measured,
-    // but not before it is fitted. Both run while the first atlas is fitted (simplification is
-    // one thread's work).
+    // on it, are built on one thread while the atlases are fitted on the others: simplification
+    // is one thread's work (8 s on the 3M cabin) and only the error's lookups need it. Atlases
+    // finished before it is ready keep their 8-bit display image (3 bytes a texel) until it is,
+    // and are measured in atlas order either way, so the error does not depend on the timing.
     let start = Instant::now();
-    let early = AtomicU64::new(0);
-    let (((mesh, full, mesh_s), meter, placing), first) = rayon::join(
+    let built: Mutex<Option<(metrics::ErrorMeter, Duration)>> = Mutex::new(None);
+    let mut lookups = Duration::ZERO;
+    let mut waiting: Vec<(u32, image::RgbImage)> = Vec::new();
+    let mut measure = |i: u32, display: image::RgbImage, ready: bool| {
+        let mut built = built.lock().expect("no panic holds the meter");
+        let looking = Instant::now();
+        match built.as_mut().filter(|_| ready) {
+            Some((meter, _)) => {
+                for (j, d) in waiting.drain(..).chain([(i, display)]) {
+                    meter.atlas(j, &d);
+                }
+            }
+            None => waiting.push((i, display)),
+        }
+        lookups += looking.elapsed();
+    };
+    let mut useful = Vec::with_capacity(layout.atlases.len());
+    observer.baking(layout.atlases.iter().map(|a| a.charts.len() as u64).sum());
+    let mut finish = |(i, fitted): (usize, raster::FittedAtlas), ready: bool| {
+        let image = raster::assemble(&layout.atlases[i], fitted);
+        useful.push(image.useful());
+        let display = raster::display_rgb8(&image, &tonemap);
+        let atlas = BakedAtlas {
+            image: &image,
+            display: &display,
+            tonemap: &tonemap,
+        };
+        sink(AtlasId(i as u32), &atlas)?;
+        drop(image);
+        measure(i as u32, display, ready);
+        Ok::<(), BakeError>(())
+    };
+    let ((mesh, full, mesh_s), baked) = rayon::join(
         || {
             let ((mesh, full), s) = record.stage("output_mesh", || {
                 let split = output::Split::DoubleSided;
@@ -233,57 +265,48 @@ pub fn bake(
             let placing = Instant::now();
             let placed = (&layout, padding);
             let meter = metrics::ErrorMeter::new(scene, &charts, &mesh, placed, &tonemap, what);
-            ((mesh, full, s), meter, placing.elapsed())
+            *built.lock().expect("no panic holds the meter") = Some((meter, placing.elapsed()));
+            (mesh, full, s)
         },
         || {
-            let count = || {
-                early.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            };
-            (!layout.atlases.is_empty()).then(|| fit(0, &count))
+            // A pipeline two atlases deep: atlas i is assembled, written and measured (mostly
+            // one thread: dilation, PNG encoding) while the charts of atlas i + 1 are fitted
+            // (all threads, the first joining when done). One atlas at a time would leave a
+            // core idle in every serial step.
+            let ready = || built.lock().is_ok_and(|b| b.is_some());
+            let mut pending =
+                (!layout.atlases.is_empty()).then(|| fit(0, &|| observer.baked_one()));
+            for i in 1..=layout.atlases.len() {
+                let next = || (i < layout.atlases.len()).then(|| fit(i, &|| observer.baked_one()));
+                let (finished, fitted) =
+                    rayon::join(|| pending.take().map(|p| finish(p, ready())), next);
+                finished.transpose()?;
+                pending = fitted;
+            }
+            Ok::<(), BakeError>(())
         },
     );
-    let mut meter = meter;
-    observer.stage(&format!(
-        "output mesh: {} triangles, simplified from {full} ({mesh_s:.2} s)",
-        mesh.triangle_count()
-    ));
-    observer.baking(layout.atlases.iter().map(|a| a.charts.len() as u64).sum());
-    for _ in 0..early.into_inner() {
-        observer.baked_one();
+    baked?;
+    let (mut meter, placing) = built
+        .into_inner()
+        .expect("no panic holds the meter")
+        .expect("the meter is built once the join ends");
+    // What finished before the meter was ready is measured now.
+    let looking = Instant::now();
+    for (i, display) in waiting.drain(..) {
+        meter.atlas(i, &display);
     }
-    let mut lookups = Duration::ZERO;
-    let mut useful = Vec::with_capacity(layout.atlases.len());
-    let mut finish = |(i, fitted): (usize, raster::FittedAtlas)| {
-        let image = raster::assemble(&layout.atlases[i], fitted);
-        useful.push(image.useful());
-        let display = raster::display_rgb8(&image, &tonemap);
-        let looking = Instant::now();
-        meter.atlas(i as u32, &display);
-        lookups += looking.elapsed();
-        let atlas = BakedAtlas {
-            image: &image,
-            display: &display,
-            tonemap: &tonemap,
-        };
-        sink(AtlasId(i as u32), &atlas)
-    };
-    // A pipeline two atlases deep: atlas i is assembled, measured and handed to the sink
-    // (mostly one thread: dilation, PNG encoding) while the charts of atlas i + 1 are fitted
-    // (all threads, the first joining when done). One atlas at a time would leave a core idle
-    // in every serial step.
-    let mut pending = first;
-    for i in 1..=layout.atlases.len() {
-        let next = || (i < layout.atlases.len()).then(|| fit(i, &|| observer.baked_one()));
-        let (finished, fitted) = rayon::join(|| pending.take().map(&mut finish), next);
-        finished.transpose()?;
-        pending = fitted;
-    }
-    // The stages that ran beside the first fit keep their own times, so the times still add
-    // up to the whole run's.
+    lookups += looking.elapsed();
+    // The stages that ran beside the fits keep their own times, so the times still add up to
+    // the whole run's.
     let beside = Duration::from_secs_f64(mesh_s) + placing;
     let s = (start.elapsed().saturating_sub(lookups + beside)).as_secs_f64();
     record.time("bake", s);
     record.peak("bake");
+    observer.stage(&format!(
+        "output mesh: {} triangles, simplified from {full} ({mesh_s:.2} s)",
+        mesh.triangle_count()
+    ));
     observer.stage(&format!(
         "bake: {} atlases written ({s:.2} s)",
         layout.atlases.len()
