@@ -89,10 +89,10 @@ pub struct Report {
     pub warnings: BTreeMap<String, usize>,
     /// Wall-clock seconds per stage.
     pub timings_s: BTreeMap<String, f64>,
-    /// Peak resident memory of the process, bytes (Linux `VmHWM`; 0 where unknown): the largest
-    /// of the stages'.
+    /// Peak resident memory of the process, bytes (Linux `VmHWM`, never reset, so outside tools
+    /// such as `time -v` see the same; 0 where unknown).
     pub peak_rss_bytes: u64,
-    /// Peak resident memory per stage, bytes.
+    /// Peak resident memory per stage, bytes (see [`Recorder`]).
     pub peak_rss_bytes_by_stage: BTreeMap<String, u64>,
     /// Every file the bake wrote into the output folder, this report included, sorted: how a
     /// re-bake recognises the folder as an earlier bake's and replaces it as a whole.
@@ -198,12 +198,26 @@ pub fn build(
 }
 
 /// The bookkeeping of a bake's stages: wall seconds per stage (report key `timings_s`) and the
-/// kernel's high-water mark of resident memory while each ran (`peak_rss_bytes_by_stage`; the
-/// mark is reset as each stage starts, so each figure is that stage's own peak).
+/// peak resident memory while each ran (`peak_rss_bytes_by_stage`).
+///
+/// Memory is observed, never reset: writing the kernel's `clear_refs` to restart its high-water
+/// mark per stage would also restart the mark outside tools read (GNU `time -v` reported 99 MB
+/// for a room bake whose true peak was 181 MB). Instead a stage's peak is the kernel's
+/// high-water mark (`VmHWM`) when the stage raised it, which is exact; otherwise the stage stayed
+/// below an earlier stage's peak and its own is the largest resident set (`VmRSS`) a background
+/// thread sampled every [`SAMPLE_INTERVAL`] while it ran.
 pub struct Recorder {
     pub timings_s: BTreeMap<String, f64>,
     pub peak_rss_bytes: BTreeMap<String, u64>,
+    /// `VmHWM` at the last mark.
+    high_water: u64,
+    sampler: Option<Sampler>,
 }
+
+/// How often the resident set is sampled while a bake runs: fine enough to see the buffers of
+/// a stage that lasts a fraction of a second, rare enough to cost nothing measurable (reading
+/// `/proc/self/status` takes some tens of microseconds).
+pub const SAMPLE_INTERVAL: std::time::Duration = std::time::Duration::from_millis(5);
 
 impl Recorder {
     /// Starts recording; what ran before (loading the scene) is the stage "load".
@@ -211,6 +225,9 @@ impl Recorder {
         let mut r = Recorder {
             timings_s: BTreeMap::new(),
             peak_rss_bytes: BTreeMap::new(),
+            high_water: 0,
+            // Where the kernel does not tell the resident set there is nothing to sample.
+            sampler: resident_bytes().map(Sampler::start),
         };
         r.peak("load");
         r
@@ -232,32 +249,90 @@ impl Recorder {
         self.timings_s.insert(name.to_string(), seconds);
     }
 
-    /// Records the peak memory since the last mark as `name`, and resets the mark.
+    /// Records the peak memory since the last mark as `name`, and starts the next stage's.
     pub fn peak(&mut self, name: &str) {
-        self.peak_rss_bytes
-            .insert(name.to_string(), peak_rss_bytes());
-        reset_peak_rss();
+        let high_water = peak_rss_bytes();
+        let now = resident_bytes().unwrap_or(0);
+        let sampled = self.sampler.as_ref().map_or(0, |s| s.restart(now));
+        let peak = if high_water > self.high_water {
+            high_water
+        } else {
+            sampled.max(now)
+        };
+        self.high_water = high_water;
+        self.peak_rss_bytes.insert(name.to_string(), peak);
     }
 }
 
-/// Resets the kernel's peak resident set size of this process (Linux `clear_refs` 5), so the next
-/// [`peak_rss_bytes`] covers only what runs after; does nothing where that is unavailable.
-pub fn reset_peak_rss() {
-    let _ = std::fs::write("/proc/self/clear_refs", "5");
+/// A thread sampling the resident set into a running maximum until it is dropped.
+struct Sampler {
+    max: std::sync::Arc<std::sync::atomic::AtomicU64>,
+    /// Dropping it wakes the thread and ends it.
+    stop: Option<std::sync::mpsc::Sender<()>>,
+    thread: Option<std::thread::JoinHandle<()>>,
 }
 
-/// Peak resident set size since the start or the last [`reset_peak_rss`], from
-/// `/proc/self/status`.
+impl Sampler {
+    fn start(now: u64) -> Sampler {
+        use std::sync::atomic::{AtomicU64, Ordering};
+        use std::sync::mpsc::RecvTimeoutError;
+        let max = std::sync::Arc::new(AtomicU64::new(now));
+        let (stop, stopped) = std::sync::mpsc::channel::<()>();
+        let shared = max.clone();
+        let thread = std::thread::Builder::new()
+            .name("lumatlas-rss".to_string())
+            .spawn(move || {
+                while let Err(RecvTimeoutError::Timeout) = stopped.recv_timeout(SAMPLE_INTERVAL) {
+                    if let Some(bytes) = resident_bytes() {
+                        shared.fetch_max(bytes, Ordering::Relaxed);
+                    }
+                }
+            })
+            .ok();
+        Sampler {
+            max,
+            stop: Some(stop),
+            thread,
+        }
+    }
+
+    /// The largest sample since the last restart; the next maximum starts from `now`.
+    fn restart(&self, now: u64) -> u64 {
+        self.max.swap(now, std::sync::atomic::Ordering::Relaxed)
+    }
+}
+
+impl Drop for Sampler {
+    fn drop(&mut self) {
+        drop(self.stop.take());
+        if let Some(thread) = self.thread.take() {
+            let _ = thread.join();
+        }
+    }
+}
+
+/// The peak resident set size of this process since it started, from `/proc/self/status`
+/// (`VmHWM`, what GNU `time -v` reports as its maximum; 0 where unknown).
 pub fn peak_rss_bytes() -> u64 {
+    status_bytes("VmHWM:").unwrap_or(0)
+}
+
+/// The resident set size of this process now (`VmRSS`), or `None` where unknown.
+pub fn resident_bytes() -> Option<u64> {
+    status_bytes("VmRSS:")
+}
+
+/// A `kB` field of `/proc/self/status`, in bytes.
+fn status_bytes(key: &str) -> Option<u64> {
     std::fs::read_to_string("/proc/self/status")
+        .ok()?
+        .lines()
+        .find(|l| l.starts_with(key))?
+        .split_whitespace()
+        .nth(1)?
+        .parse::<u64>()
         .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1))
-                .and_then(|kb| kb.parse::<u64>().ok())
-        })
-        .map_or(0, |kb| kb * 1024)
+        .map(|kb| kb * 1024)
 }
 
 /// Writes `report.json` into `dir` atomically (a temporary name, then a rename).
