@@ -13,7 +13,7 @@ use lumatlas::output::Split;
 use lumatlas::report::LightmapReport;
 use lumatlas::scene::{LoadOptions, MemoryLimit, MissingIlluminance};
 use lumatlas::settings::{AllocationMethod, AllocationSettings, AtlasSettings, Packer};
-use lumatlas::settings::{GltfMode, OutputSettings, SimplifySettings};
+use lumatlas::settings::{GltfMode, OutputSettings, PngCompression, SimplifySettings};
 use lumatlas::shading::Quantity;
 use lumatlas::tonemap::ToneMap;
 use lumatlas::tonemap::{Operator, TonemapSettings, White};
@@ -106,6 +106,10 @@ struct BakeArgs {
     /// and textures, times an illuminance atlas through MOZ_lightmap).
     #[arg(long, value_enum, default_value_t = GltfMode::Unlit)]
     gltf_mode: GltfMode,
+    /// PNG compression of every image written: fast (PNG-tuned DEFLATE), default or best
+    /// (zlib levels 6 and 9: up to a third smaller, 30 and 70 times slower to encode).
+    #[arg(long, value_enum, default_value_t = PngCompression::Fast)]
+    png_compression: PngCompression,
     /// Largest geometric deviation of the simplified output mesh, metres (0: no simplification).
     #[arg(long, default_value_t = lumatlas::settings::DEFAULT_SIMPLIFY_ERROR_M)]
     simplify_error: f64,
@@ -212,6 +216,7 @@ impl BakeArgs {
                 hdr: self.hdr,
                 glb: self.glb,
                 gltf_mode: self.gltf_mode,
+                png_compression: self.png_compression,
             },
         })
     }
@@ -385,9 +390,11 @@ fn bake(
 
     // The method: atlases of the quantity, for VRML and the unlit glTF.
     let hdr = settings.output.hdr;
+    let png_compression = settings.output.png_compression;
     let mut sink = |id: AtlasId, atlas: &BakedAtlas| -> Result<(), BakeError> {
         let png = output.join(atlas_file("atlas", id, "png"));
-        lumatlas::write::write_png(&png, atlas.display).map_err(|e| write_failure(&png, e))?;
+        lumatlas::write::write_png(&png, atlas.display, png_compression)
+            .map_err(|e| write_failure(&png, e))?;
         if hdr {
             let exr = output.join(atlas_file("atlas", id, "exr"));
             lumatlas::raster::write_exr(&exr, atlas.image).map_err(|e| write_failure(&exr, e))?;
@@ -460,10 +467,12 @@ fn lightmap(
     let mut lm = settings.clone();
     lm.texture.quantity = Quantity::Illuminance;
     lm.tonemap = TonemapSettings::default();
+    let png_compression = settings.output.png_compression;
     let mut sink = |id: AtlasId, atlas: &BakedAtlas| -> Result<(), BakeError> {
         let png = output.join(atlas_file("lightmap", id, "png"));
         let lightmap = lumatlas::raster::linear_rgb8(atlas.image, atlas.tonemap.white);
-        lumatlas::write::write_png(&png, &lightmap).map_err(|e| write_failure(&png, e))
+        lumatlas::write::write_png(&png, &lightmap, png_compression)
+            .map_err(|e| write_failure(&png, e))
     };
     observer.line("lightmap: baking illuminance atlases");
     let baked = lumatlas::bake(scene, &lm, observer, &mut sink).map_err(|e| (e.kind(), e))?;
@@ -474,7 +483,7 @@ fn lightmap(
     let mut textures = Vec::with_capacity(scene.textures.len());
     for (i, texture) in scene.textures.iter().enumerate() {
         let name = format!("texture_{i:02}.png");
-        lumatlas::write::write_png(&output.join(&name), &texture.image)
+        lumatlas::write::write_png(&output.join(&name), &texture.image, png_compression)
             .map_err(|e| (ErrorKind::Caller, e))?;
         textures.push(name);
     }

@@ -99,6 +99,22 @@ pub enum GltfMode {
     Lightmap,
 }
 
+/// How hard every PNG a bake writes is compressed (`--png-compression`). All three are lossless
+/// and decode to the same pixels; they trade encoding time for file size.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum PngCompression {
+    /// fdeflate's PNG-tuned DEFLATE, the default: about 480 MB/s of pixels on one core. The
+    /// paper's 50 atlases of 2048² (630 MB of pixels) take 1.3 s; at zlib's default level,
+    /// 40 s of a core, which a 20 s bake cannot hide.
+    #[default]
+    Fast,
+    /// zlib's default level (6), about 16 MB/s: on the 300k cabin's atlases, files 30 %
+    /// smaller (27 % on its lightmap atlases).
+    Default,
+    /// zlib's best level (9), about 6.5 MB/s: 2 % smaller than default (7 % on lightmaps).
+    Best,
+}
+
 /// What is written besides the PNG atlases.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct OutputSettings {
@@ -108,6 +124,8 @@ pub struct OutputSettings {
     pub glb: bool,
     /// Default: unlit.
     pub gltf_mode: GltfMode,
+    /// Of the atlases, the lightmap atlases and the exported textures. Default: fast.
+    pub png_compression: PngCompression,
 }
 
 /// Default of [`SimplifySettings::max_error_m`] (`--simplify-error`), metres.

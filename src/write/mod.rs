@@ -7,6 +7,8 @@ pub mod vrml;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
+use crate::settings::PngCompression;
+
 /// Errors while writing an output scene.
 #[derive(Debug, thiserror::Error)]
 pub enum WriteError {
@@ -35,20 +37,44 @@ pub fn glb_bytes(json: &[u8], bin: Vec<u8>) -> Vec<u8> {
     glb.to_vec().expect("writing to memory cannot fail")
 }
 
-/// Writes an image as PNG, atomically.
+/// Writes an image as PNG at `compression`, atomically.
 pub fn write_png<P>(
     path: &Path,
     image: &image::ImageBuffer<P, Vec<P::Subpixel>>,
+    compression: PngCompression,
 ) -> Result<(), WriteError>
 where
     P: image::PixelWithColorType,
     [P::Subpixel]: image::EncodableLayout,
 {
     atomic_write(path, |w| {
-        image
-            .write_to(w, image::ImageFormat::Png)
-            .map_err(std::io::Error::other)
+        encode_png(w, image, compression).map_err(std::io::Error::other)
     })
+}
+
+/// Encodes an image as PNG at `compression` into `w` (the encoder of [`write_png`], on its own so
+/// it can be measured apart from the file system).
+pub fn encode_png<P, W>(
+    w: W,
+    image: &image::ImageBuffer<P, Vec<P::Subpixel>>,
+    compression: PngCompression,
+) -> image::ImageResult<()>
+where
+    P: image::PixelWithColorType,
+    [P::Subpixel]: image::EncodableLayout,
+    W: Write,
+{
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    let level = match compression {
+        PngCompression::Fast => CompressionType::Fast,
+        PngCompression::Default => CompressionType::Default,
+        PngCompression::Best => CompressionType::Best,
+    };
+    // Adaptive filtering (the best of the five filters per row) made the smallest files, or
+    // within 0.05 % of them, at every level on the 300k cabin's 12 atlases and 7 lightmap
+    // atlases, for 25 % more time than one fixed filter at fast (atlases: 40.7 MB in 0.30 s;
+    // Up 45.6 MB in 0.24 s, Paeth 43.1 MB, Sub 46.7 MB, none 133 MB).
+    image.write_with_encoder(PngEncoder::new_with_quality(w, level, FilterType::Adaptive))
 }
 
 /// Writes `path` through a buffered writer into `path.partial`, renamed to `path` once complete:
