@@ -252,8 +252,12 @@ pub fn bake(
         measure(i as u32, display, ready);
         Ok::<(), BakeError>(())
     };
-    let ((mesh, full, mesh_s), baked) = rayon::join(
-        || {
+    // Plain threads, not rayon::join, for the work beside the fits: measured on the 3M cabin, a
+    // rayon worker that had run the output mesh (or an atlas's finishing) never took part in
+    // the fits' parallel loops after it, which then ran on one core (106-125 % CPU for most
+    // atlases). Outside the pool, the fits keep both of its workers.
+    let ((mesh, full, mesh_s), baked) = std::thread::scope(|threads| {
+        let meshing = threads.spawn(|| {
             let ((mesh, full), s) = record.stage("output_mesh", || {
                 let split = output::Split::DoubleSided;
                 let mut mesh = output::build(scene, &charts, &layout, padding, split);
@@ -267,25 +271,35 @@ pub fn bake(
             let meter = metrics::ErrorMeter::new(scene, &charts, &mesh, placed, &tonemap, what);
             *built.lock().expect("no panic holds the meter") = Some((meter, placing.elapsed()));
             (mesh, full, s)
-        },
-        || {
-            // A pipeline two atlases deep: atlas i is assembled, written and measured (mostly
-            // one thread: dilation, PNG encoding) while the charts of atlas i + 1 are fitted
-            // (all threads, the first joining when done). One atlas at a time would leave a
-            // core idle in every serial step.
-            let ready = || built.lock().is_ok_and(|b| b.is_some());
+        });
+        // A pipeline two atlases deep: atlas i is assembled, written and measured on its own
+        // thread (mostly serial: dilation, PNG encoding) while the charts of atlas i + 1 are
+        // fitted by the pool. One atlas at a time would leave a core idle in every serial step.
+        let ready = || built.lock().is_ok_and(|b| b.is_some());
+        let mut pipeline = || {
             let mut pending =
                 (!layout.atlases.is_empty()).then(|| fit(0, &|| observer.baked_one()));
             for i in 1..=layout.atlases.len() {
-                let next = || (i < layout.atlases.len()).then(|| fit(i, &|| observer.baked_one()));
-                let (finished, fitted) =
-                    rayon::join(|| pending.take().map(|p| finish(p, ready())), next);
+                let (finished, fitted) = std::thread::scope(|step| {
+                    let finishing = step.spawn(|| pending.take().map(|p| finish(p, ready())));
+                    let fitted =
+                        (i < layout.atlases.len()).then(|| fit(i, &|| observer.baked_one()));
+                    let finished = finishing
+                        .join()
+                        .unwrap_or_else(|p| std::panic::resume_unwind(p));
+                    (finished, fitted)
+                });
                 finished.transpose()?;
                 pending = fitted;
             }
             Ok::<(), BakeError>(())
-        },
-    );
+        };
+        let baked = pipeline();
+        let mesh = meshing
+            .join()
+            .unwrap_or_else(|p| std::panic::resume_unwind(p));
+        (mesh, baked)
+    });
     baked?;
     let (mut meter, placing) = built
         .into_inner()
