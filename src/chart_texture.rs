@@ -127,9 +127,9 @@ pub fn resolutions(
         // exactly one, the smallest total there is. More charts than the limit fit under no
         // floor; every chart then takes its minimum and stage 4 reports the scene over the
         // atlas budget (without this, the doubling below never ended).
-        let largest = charts
+        let largest = sizes
             .iter()
-            .map(|c| c.rect.size().max_element())
+            .map(|(size, _)| size.max_element())
             .fold(0.0f64, f64::max)
             .max(lo);
         floor = Some(if charts.len() as u64 > limit {

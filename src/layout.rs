@@ -179,6 +179,13 @@ fn texels(size: (u32, u32)) -> u64 {
     size.0 as u64 * size.1 as u64
 }
 
+/// What charts of these sides need at the minimum size (no side below `min_size`, or its own
+/// side if smaller), padding included.
+fn minimum_texels(sides: impl Iterator<Item = (u32, u32)>, min_size: u32, padding: u32) -> u64 {
+    let side = |s: u32| side(s, 0.0, min_size) + 2 * padding;
+    sides.map(|(w, h)| texels((side(w), side(h)))).sum()
+}
+
 /// Before stage 2: [`LayoutError::OverBudget`] when no layout can exist whatever stages 2 and 3
 /// find. No stage takes a side below its stage-2 side or `min_size`, whichever is smaller (tiles
 /// only add charts), so the charts need at least that, padded, each; a scene of a million tiny
@@ -188,14 +195,11 @@ pub fn check_minimum(
     settings: &AtlasSettings,
     min_size: u32,
 ) -> Result<(), LayoutError> {
-    let p = settings.padding;
-    let needed: u64 = frames
-        .iter()
-        .map(|f| {
-            let side = |s: u32| s.min(min_size).max(1) + 2 * p;
-            texels((side(f.width), side(f.height)))
-        })
-        .sum();
+    let needed = minimum_texels(
+        frames.iter().map(|f| (f.width, f.height)),
+        min_size,
+        settings.padding,
+    );
     let budget = texels((settings.atlas_size, settings.atlas_size)) * settings.atlases as u64;
     if needed > budget {
         return Err(LayoutError::OverBudget {
@@ -228,10 +232,7 @@ pub fn layout(
     let group_limit = (atlas_texels as f64 * PACKING_DENSITY) as u64;
     // What the charts need at the minimum size, padding included: over the budget, no layout
     // can exist; within it, a failure is the packer's.
-    let minimum: u64 = sizes
-        .iter()
-        .map(|c| texels(padded(c, 0.0, min_size, p)))
-        .sum();
+    let minimum = minimum_texels(sizes.iter().map(|c| (c.width, c.height)), min_size, p);
     let budget = atlas_texels * n as u64;
     let over_budget = || {
         let (charts, atlases, needed) = (sizes.len(), settings.atlases, minimum);

@@ -223,10 +223,10 @@ pub fn bake(
     let built: Mutex<Option<(metrics::ErrorMeter, Duration)>> = Mutex::new(None);
     let mut lookups = Duration::ZERO;
     let mut waiting: Vec<(u32, image::RgbImage)> = Vec::new();
-    let mut measure = |i: u32, display: image::RgbImage, ready: bool| {
+    let mut measure = |i: u32, display: image::RgbImage| {
         let mut built = built.lock().expect("no panic holds the meter");
         let looking = Instant::now();
-        match built.as_mut().filter(|_| ready) {
+        match built.as_mut() {
             Some((meter, _)) => {
                 for (j, d) in waiting.drain(..).chain([(i, display)]) {
                     meter.atlas(j, &d);
@@ -238,7 +238,7 @@ pub fn bake(
     };
     let mut useful = Vec::with_capacity(layout.atlases.len());
     observer.baking(layout.atlases.iter().map(|a| a.charts.len() as u64).sum());
-    let mut finish = |(i, fitted): (usize, raster::FittedAtlas), ready: bool| {
+    let mut finish = |(i, fitted): (usize, raster::FittedAtlas)| {
         let image = raster::assemble(&layout.atlases[i], fitted);
         useful.push(image.useful());
         let display = raster::display_rgb8(&image, &tonemap);
@@ -249,7 +249,7 @@ pub fn bake(
         };
         sink(AtlasId(i as u32), &atlas)?;
         drop(image);
-        measure(i as u32, display, ready);
+        measure(i as u32, display);
         Ok::<(), BakeError>(())
     };
     // Plain threads, not rayon::join, for the work beside the fits: measured on the 3M cabin, a
@@ -275,13 +275,12 @@ pub fn bake(
         // A pipeline two atlases deep: atlas i is assembled, written and measured on its own
         // thread (mostly serial: dilation, PNG encoding) while the charts of atlas i + 1 are
         // fitted by the pool. One atlas at a time would leave a core idle in every serial step.
-        let ready = || built.lock().is_ok_and(|b| b.is_some());
         let mut pipeline = || {
             let mut pending =
                 (!layout.atlases.is_empty()).then(|| fit(0, &|| observer.baked_one()));
             for i in 1..=layout.atlases.len() {
                 let (finished, fitted) = std::thread::scope(|step| {
-                    let finishing = step.spawn(|| pending.take().map(|p| finish(p, ready())));
+                    let finishing = step.spawn(|| pending.take().map(&mut finish));
                     let fitted =
                         (i < layout.atlases.len()).then(|| fit(i, &|| observer.baked_one()));
                     let finished = finishing

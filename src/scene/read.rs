@@ -161,14 +161,13 @@ fn load_into(
     // Step 2 - flatten the node hierarchy into (mesh, world matrix) placements, and check the
     // triangles they make against the limit before any geometry is read.
     let placements = placements(path, &document, &transforms)?;
-    let count: u64 = placements
-        .iter()
-        .map(|(mesh, _)| {
-            mesh.primitives()
-                .map(|p| declared_triangles(&p))
-                .sum::<u64>()
-        })
-        .fold(0, u64::saturating_add);
+    let declared = |per_primitive: fn(&gltf::Primitive) -> u64| {
+        placements
+            .iter()
+            .map(|(mesh, _)| mesh.primitives().map(|p| per_primitive(&p)).sum::<u64>())
+            .fold(0, u64::saturating_add)
+    };
+    let count = declared(declared_triangles);
     if count > options.max_triangles {
         return Err(LoadError::TooManyTriangles {
             path: path.to_path_buf(),
@@ -176,14 +175,7 @@ fn load_into(
             max: options.max_triangles,
         });
     }
-    let vertices: u64 = placements
-        .iter()
-        .map(|(mesh, _)| {
-            mesh.primitives()
-                .map(|p| declared_vertices(&p))
-                .sum::<u64>()
-        })
-        .fold(0, u64::saturating_add);
+    let vertices = declared(declared_vertices);
     if let Some(limit) = &options.memory {
         limit.check(path, count, vertices, 0)?;
     }
