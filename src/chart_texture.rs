@@ -282,12 +282,19 @@ pub fn rasterise(
     if area == 0.0 {
         return;
     }
-    // Edge functions relative to p₀ (small numbers): e(s) = c + g · (s − p₀), e₀ and e₁ the
-    // barycentric weights of vertices 0 and 1 times the area.
+    // Edge functions relative to p₀ (small numbers), signed so that the inside is positive:
+    // e(s) = c + g · (s − p₀), e₀ and e₁ the barycentric weights of vertices 0 and 1 times |area|.
+    let sign = area.signum();
     let q = [DVec2::ZERO, p[1] - p[0], p[2] - p[0]];
-    let edge = |a: DVec2, b: DVec2| (a.perp_dot(b), DVec2::new(a.y - b.y, b.x - a.x));
+    let edge = |a: DVec2, b: DVec2| {
+        let (c, g) = (a.perp_dot(b), DVec2::new(a.y - b.y, b.x - a.x));
+        (sign * c, sign * g)
+    };
     let edges = [edge(q[1], q[2]), edge(q[2], q[0]), edge(q[0], q[1])];
-    let (sign, inverse) = (area.signum(), 1.0 / area);
+    // Where an edge's function crosses zero along a row, through its reciprocal slope (one
+    // division per edge, not per row and offset).
+    let reciprocal = edges.map(|(_, g)| if g.x != 0.0 { 1.0 / g.x } else { 0.0 });
+    let inverse = 1.0 / area.abs();
     let eps = -1e-9 * area.abs();
     let lo = p[0].min(p[1]).min(p[2]);
     let hi = p[0].max(p[1]).max(p[2]);
@@ -297,12 +304,12 @@ pub fn rasterise(
             let sy = y as f64 + o.y - p[0].y;
             // The span of sample columns every edge admits, widened by a texel against rounding.
             let (mut from, mut to) = (x0 as f64, x1 as f64 - 1.0);
-            for (c, g) in &edges {
-                let (slope, rest) = (sign * g.x, sign * (c + g.y * sy));
-                if slope > 0.0 {
-                    from = from.max(((eps - rest) / slope + p[0].x - o.x).floor() - 1.0);
-                } else if slope < 0.0 {
-                    to = to.min(((eps - rest) / slope + p[0].x - o.x).ceil() + 1.0);
+            for ((c, g), r) in edges.iter().zip(reciprocal) {
+                let rest = c + g.y * sy;
+                if g.x > 0.0 {
+                    from = from.max(((eps - rest) * r + p[0].x - o.x).floor() - 1.0);
+                } else if g.x < 0.0 {
+                    to = to.min(((eps - rest) * r + p[0].x - o.x).ceil() + 1.0);
                 } else if rest < eps {
                     to = -1.0;
                 }
@@ -310,10 +317,12 @@ pub fn rasterise(
             if to < from {
                 continue;
             }
-            for x in from.max(x0 as f64) as usize..=(to.min(x1 as f64 - 1.0) as usize) {
-                let sx = x as f64 + o.x - p[0].x;
-                let e = edges.map(|(c, g)| c + g.x * sx + g.y * sy);
-                if e.iter().all(|e| sign * e >= eps) {
+            let first = from.max(x0 as f64) as usize;
+            // The edge functions at the span's first sample, then stepped by a column.
+            let sx = first as f64 + o.x - p[0].x;
+            let mut e = edges.map(|(c, g)| c + g.x * sx + g.y * sy);
+            for x in first..=(to.min(x1 as f64 - 1.0) as usize) {
+                if e[0] >= eps && e[1] >= eps && e[2] >= eps {
                     let (b0, b1) = (e[0] * inverse, e[1] * inverse);
                     hit(
                         x,
@@ -321,6 +330,9 @@ pub fn rasterise(
                         k,
                         Vec3::new(b0 as f32, b1 as f32, (1.0 - b0 - b1) as f32),
                     );
+                }
+                for (e, (_, g)) in e.iter_mut().zip(&edges) {
+                    *e += g.x;
                 }
             }
         }
