@@ -11,7 +11,7 @@
 //! texture's wrap modes. Lookups are trilinear in the level of detail `lod` (log2 of the
 //! footprint's side in level-0 texels; `lod ≤ 0` is the plain bilinear lookup).
 
-use glam::{Vec2, Vec3};
+use glam::{Vec2, Vec3, Vec3A};
 use rayon::prelude::*;
 
 use crate::scene::{Scene, Texture, TextureId};
@@ -119,10 +119,10 @@ fn bilinear(level: &Level, texture: &Texture, uv: Vec2) -> Vec3 {
     let (w, h) = (level.width, level.height);
     let (columns, fx) = bilinear_axis(uv.x * w as f32 - 0.5, w, texture.wrap_s);
     let (rows, fy) = bilinear_axis(uv.y * h as f32 - 0.5, h, texture.wrap_t);
-    let texel = |column: u32, row: u32| level.texels[(row * w + column) as usize];
+    let texel = |column: u32, row: u32| Vec3A::from(level.texels[(row * w + column) as usize]);
     let top = texel(columns[0], rows[0]).lerp(texel(columns[1], rows[0]), fx);
     let bottom = texel(columns[0], rows[1]).lerp(texel(columns[1], rows[1]), fx);
-    top.lerp(bottom, fy)
+    top.lerp(bottom, fy).into()
 }
 
 #[cfg(test)]

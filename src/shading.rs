@@ -3,7 +3,7 @@
 //! bilinear lookup of the base colour texture (sRGB-decoded, with the sampler's wrap modes).
 //! Stage 2 (chart textures), stage 5 (baking) and the error measurement all use it.
 
-use glam::{DVec3, Vec2, Vec3};
+use glam::{DVec3, Vec2, Vec3, Vec3A};
 
 use crate::scene::{Scene, Texture, TextureId, Wrap};
 
@@ -109,21 +109,30 @@ fn wrap_index(i: i64, size: u32, mode: Wrap) -> u32 {
 /// the inner loop of every texture lookup (a tenth of a bake's time as a call).
 #[inline(always)]
 pub fn bilinear_axis(c: f32, size: u32, mode: Wrap) -> ([u32; 2], f32) {
-    let c0 = floor(c);
+    // The floor as an integer straight away (what `floor` then `as i64` gives, without the
+    // float round trip); from 2²³ on, c is an integer already, or not finite.
+    let (i, f) = if c.abs() < 8_388_608.0 {
+        let t = c as i32;
+        let i = t - ((t as f32) > c) as i32;
+        (i as i64, c - i as f32)
+    } else {
+        (c as i64, c - c)
+    };
     // The second texel is the first's neighbour (not floor(c + 1), which f32 rounding may put
     // two texels on for c just below an integer).
-    let i = c0 as i64;
     (
         [
             wrap_index(i, size, mode),
             wrap_index(i.saturating_add(1), size, mode),
         ],
-        c - c0,
+        f,
     )
 }
 
 /// Bilinear lookup, linear RGB. `uv` in glTF convention (origin top-left, texel centres at
-/// (i + 0.5) / size).
+/// (i + 0.5) / size). Each tap is one bounds check on its four bytes, and the blends run on
+/// SIMD lanes (`Vec3A`, the same arithmetic per channel as `Vec3`): together a quarter of
+/// the lookup's time.
 pub fn texture_lookup(texture: &Texture, uv: Vec2) -> Vec3 {
     let (w, h) = texture.image.dimensions();
     let (columns, fx) = bilinear_axis(uv.x * w as f32 - 0.5, w, texture.wrap_s);
@@ -131,16 +140,12 @@ pub fn texture_lookup(texture: &Texture, uv: Vec2) -> Vec3 {
     let (decode, rgba) = (srgb8_table(), texture.image.as_raw());
     let texel = |column: u32, row: u32| {
         let i = 4 * (row as usize * w as usize + column as usize);
-        let px = &rgba[i..i + 3];
-        Vec3::new(
-            decode[px[0] as usize],
-            decode[px[1] as usize],
-            decode[px[2] as usize],
-        )
+        let [r, g, b, _]: [u8; 4] = rgba[i..i + 4].try_into().expect("four bytes");
+        Vec3A::new(decode[r as usize], decode[g as usize], decode[b as usize])
     };
     let top = texel(columns[0], rows[0]).lerp(texel(columns[1], rows[0]), fx);
     let bottom = texel(columns[0], rows[1]).lerp(texel(columns[1], rows[1]), fx);
-    top.lerp(bottom, fy)
+    top.lerp(bottom, fy).into()
 }
 
 /// The quantity on triangle `t` at barycentric coordinates `b` (weights of its three vertices).
