@@ -32,7 +32,7 @@
 //! comes out within 0.02 display levels anywhere in its chart, borders included (raster's
 //! tests), where box values repeated into the gutter were off by 2.7.
 
-use glam::{DVec2, Vec3};
+use glam::{DVec2, Vec3, Vec3A};
 
 use crate::chart_texture::{rasterise, sample_offsets};
 use crate::charts::{self, Chart};
@@ -211,7 +211,7 @@ impl<'a> Prepared<'a> {
         let grid = Grid { w, h };
         let taps = least_squares::taps(&offsets);
         let display = Tabulated::new(self.tonemap);
-        let mut rhs = vec![Vec3::ZERO; grid.cells()];
+        let mut rhs = vec![Vec3A::ZERO; grid.cells()];
         for (i, p) in corners.iter().enumerate() {
             if !overlaps(p, 0.0) {
                 continue;
@@ -225,7 +225,7 @@ impl<'a> Prepared<'a> {
                     sum[texel] += v;
                     let (lx, ly) = (x - area.x0, y - area.y0);
                     if let Some(first) = grid.first_tap(lx, ly, &taps[k]) {
-                        let d = display.display(v);
+                        let d = Vec3A::from(display.display(v));
                         for (step, weight) in grid.tap_steps().into_iter().zip(taps[k].weights) {
                             rhs[first + step] += weight * d;
                         }
@@ -319,19 +319,19 @@ impl<'a> Prepared<'a> {
             inside: &inside,
             full: &full,
         };
-        let mut x = vec![Vec3::ZERO; grid.cells()];
+        let mut x = vec![Vec3A::ZERO; grid.cells()];
         let mut x0 = vec![Vec3::ZERO; w * h];
         for texel in 0..w * h {
             if fitted.filled[texel] {
                 x0[texel] = display.display(fitted.values[texel]);
-                x[grid.cell(texel % w, texel / w)] = x0[texel];
+                x[grid.cell(texel % w, texel / w)] = x0[texel].into();
             }
         }
         least_squares::solve(&grid, &samples, &fitted.filled, &mut x, rhs);
         for texel in 0..w * h {
             if fitted.filled[texel] {
                 let v = &mut fitted.values[texel];
-                let solved = x[grid.cell(texel % w, texel / w)];
+                let solved = x[grid.cell(texel % w, texel / w)].into();
                 *v = least_squares::to_linear(&display, *v, x0[texel], solved);
             }
         }

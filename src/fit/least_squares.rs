@@ -20,7 +20,7 @@
 //! same sample pattern) and a stencil per texel only near its border, so memory and time follow
 //! the texel count with a small constant.
 
-use glam::{DVec2, DVec3, Vec3};
+use glam::{DVec2, DVec3, Vec3, Vec3A};
 
 use crate::tonemap::Tabulated;
 
@@ -208,8 +208,9 @@ fn add_row(row: &mut [f32; 9], taps: &Taps, ux: i64, uy: i64) {
 /// Solves for the display values of the filled texels. `x` holds x₀ (display values, grid
 /// layout) and receives the solution; `rhs` holds Bᵀf (grid layout). The channels share the
 /// matrix and are solved together, each with its own step lengths (three independent
-/// conjugate-gradient runs, one pass over the stencils per step).
-pub fn solve(grid: &Grid, samples: &Samples, filled: &[bool], x: &mut [Vec3], rhs: Vec<Vec3>) {
+/// conjugate-gradient runs, one pass over the stencils per step), on SIMD lanes (`Vec3A`: the
+/// same arithmetic per channel as `Vec3`, a third of the instructions).
+pub fn solve(grid: &Grid, samples: &Samples, filled: &[bool], x: &mut [Vec3A], rhs: Vec<Vec3A>) {
     let stencils = Stencils::new(grid, samples, filled);
     let s = grid.stride() as isize;
     let steps: [isize; 9] = [-s - 1, -s, -s + 1, -1, 0, 1, s - 1, s, s + 1];
@@ -222,40 +223,40 @@ pub fn solve(grid: &Grid, samples: &Samples, filled: &[bool], x: &mut [Vec3], rh
         .collect();
     // out = A v and returns Σ v·out per channel, over the unknowns (rows 1..=h, columns 1..=w
     // of the grid).
-    let apply = |v: &[Vec3], out: &mut [Vec3]| -> DVec3 {
+    let apply = |v: &[Vec3A], out: &mut [Vec3A]| -> DVec3 {
         let mut total = DVec3::ZERO;
         for y in 1..=grid.h {
-            let mut row_total = Vec3::ZERO;
+            let mut row_total = Vec3A::ZERO;
             for c in y * s as usize + 1..=y * s as usize + grid.w {
                 if stencils.index[c] == EMPTY {
                     continue;
                 }
                 let a = stencils.row(c);
-                let mut sum = Vec3::ZERO;
+                let mut sum = Vec3A::ZERO;
                 for (&coefficient, step) in a.iter().zip(steps) {
                     sum += coefficient * v[(c as isize + step) as usize];
                 }
                 out[c] = sum;
                 row_total += v[c] * sum;
             }
-            total += row_total.as_dvec3();
+            total += Vec3::from(row_total).as_dvec3();
         }
         total
     };
-    let mut q = vec![Vec3::ZERO; cells];
+    let mut q = vec![Vec3A::ZERO; cells];
     // r = b − A x₀ with b = Bᵀf + λx₀; p = z = D⁻¹r.
     apply(x, &mut q);
     let mut r = rhs;
     let mut rz = DVec3::ZERO;
     for c in 0..cells {
         r[c] = if stencils.index[c] == EMPTY {
-            Vec3::ZERO
+            Vec3A::ZERO
         } else {
             r[c] + LAMBDA * x[c] - q[c]
         };
-        rz += (r[c] * r[c] * inverse_diagonal[c]).as_dvec3();
+        rz += Vec3::from(r[c] * r[c] * inverse_diagonal[c]).as_dvec3();
     }
-    let mut p: Vec<Vec3> = r
+    let mut p: Vec<Vec3A> = r
         .iter()
         .zip(&inverse_diagonal)
         .map(|(r, d)| *r * *d)
@@ -264,7 +265,7 @@ pub fn solve(grid: &Grid, samples: &Samples, filled: &[bool], x: &mut [Vec3], rh
         let pq = apply(&p, &mut q);
         // A channel that has converged (or has nothing to solve) stops moving.
         let live = |a: f64, b: f64| a > 0.0 && b > 0.0;
-        let alpha = Vec3::new(
+        let alpha = Vec3A::new(
             if live(pq.x, rz.x) {
                 (rz.x / pq.x) as f32
             } else {
@@ -285,10 +286,10 @@ pub fn solve(grid: &Grid, samples: &Samples, filled: &[bool], x: &mut [Vec3], rh
         for c in 0..cells {
             x[c] += alpha * p[c];
             r[c] -= alpha * q[c];
-            rz_next += (r[c] * r[c] * inverse_diagonal[c]).as_dvec3();
+            rz_next += Vec3::from(r[c] * r[c] * inverse_diagonal[c]).as_dvec3();
         }
         let ratio = |a: f64, b: f64| if b > 0.0 { (a / b) as f32 } else { 0.0 };
-        let beta = Vec3::new(
+        let beta = Vec3A::new(
             ratio(rz_next.x, rz.x),
             ratio(rz_next.y, rz.y),
             ratio(rz_next.z, rz.z),
