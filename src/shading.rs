@@ -116,7 +116,8 @@ pub fn bilinear_axis(c: f32, size: u32, mode: Wrap) -> ([u32; 2], f32) {
         let i = t - ((t as f32) > c) as i32;
         (i as i64, c - i as f32)
     } else {
-        (c as i64, c - c)
+        // c − floor(c): 0, or NaN for ±∞ and NaN.
+        (c as i64, if c.is_finite() { 0.0 } else { f32::NAN })
     };
     // The second texel is the first's neighbour (not floor(c + 1), which f32 rounding may put
     // two texels on for c just below an integer).
