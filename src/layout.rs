@@ -125,8 +125,10 @@ impl Layout {
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum LayoutError {
     #[error(
-        "{atlases} atlases of {size}×{size} cannot hold the {charts} charts even at the minimum \
-         size: they need {needed} texels with padding, the budget is {budget}"
+        "{} of {size}×{size} cannot hold the {} even at the minimum size: they need {needed} \
+         texels with padding, the budget is {budget}",
+        crate::count(*.atlases, "atlas", "atlases"),
+        crate::count(*.charts as u64, "chart", "charts")
     )]
     OverBudget {
         charts: usize,
@@ -138,10 +140,11 @@ pub enum LayoutError {
     /// The padded rectangles fit the texels, but the packer finds no placement (shapes and
     /// rectangles leave gaps; xatlas's packer needs one texel more padding than ours).
     #[error(
-        "the {packer} packer cannot place the {charts} charts in {atlases} atlases of \
-         {size}×{size} even at the minimum size, though their padded rectangles ({needed} \
-         texels) are within the budget ({budget}): use more atlases, a larger --atlas-size or \
-         another --packer"
+        "the {packer} packer cannot place the {} in {} of {size}×{size} even at the minimum \
+         size, though their padded rectangles ({needed} texels) are within the budget \
+         ({budget}): use more atlases, a larger --atlas-size or another --packer",
+        crate::count(*.charts as u64, "chart", "charts"),
+        crate::count(*.atlases, "atlas", "atlases")
     )]
     Unpackable {
         packer: String,

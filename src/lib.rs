@@ -99,10 +99,16 @@ pub struct BakedAtlas<'a> {
 pub trait Observer: Sync {
     /// One line per finished stage.
     fn stage(&self, _line: &str) {}
-    /// Stage 5 starts baking this many charts.
-    fn baking(&self, _charts: u64) {}
-    /// One more chart baked.
-    fn baked_one(&self) {}
+    /// A long stage starts (`"chart textures"`, `"bake"`) with this many charts to do.
+    fn begin(&self, _stage: &str, _charts: u64) {}
+    /// One more chart of the stage begun last is done (called from any thread).
+    fn step(&self) {}
+}
+
+/// `n` and the noun in its number: "1 atlas", "2 atlases".
+pub(crate) fn count(n: impl Into<u64>, one: &str, many: &str) -> String {
+    let n = n.into();
+    format!("{n} {}", if n == 1 { one } else { many })
 }
 
 /// An observer that ignores everything.
@@ -123,9 +129,9 @@ pub fn bake(
     // Stage 1 - charts.
     let (charts, s) = record.stage("charts", || charts::build(scene, &settings.charts));
     observer.stage(&format!(
-        "charts: {} charts from {} triangles ({s:.2} s)",
-        charts.len(),
-        scene.triangles.len()
+        "charts: {} from {} ({s:.2} s)",
+        count(charts.len() as u64, "chart", "charts"),
+        count(scene.triangles.len() as u64, "triangle", "triangles")
     ));
 
     // The global tone map, before any texel is computed.
@@ -183,12 +189,15 @@ pub fn bake(
     });
     let (sizes, allocation, layout) = stage4?;
     observer.stage(&format!(
-        "group and pack: {} atlases, common scale {:.3}{} ({s:.2} s)",
-        layout.atlases.len(),
+        "group and pack: {}, common scale {:.3}{} ({s:.2} s)",
+        count(layout.atlases.len() as u64, "atlas", "atlases"),
         layout.scale_factor,
         allocation
             .as_ref()
-            .map(|a| format!(", λ {:.3e}, {} charts refined", a.lambda, a.refined_charts))
+            .map(|a| {
+                let refined = count(a.refined_charts as u64, "chart", "charts");
+                format!(", λ {:.3e}, {refined} refined", a.lambda)
+            })
             .unwrap_or_default()
     ));
 
@@ -237,7 +246,10 @@ pub fn bake(
         lookups += looking.elapsed();
     };
     let mut useful = Vec::with_capacity(layout.atlases.len());
-    observer.baking(layout.atlases.iter().map(|a| a.charts.len() as u64).sum());
+    observer.begin(
+        "bake",
+        layout.atlases.iter().map(|a| a.charts.len() as u64).sum(),
+    );
     let mut finish = |(i, fitted): (usize, raster::FittedAtlas)| {
         let image = raster::assemble(&layout.atlases[i], fitted);
         useful.push(image.useful());
@@ -276,13 +288,11 @@ pub fn bake(
         // thread (mostly serial: dilation, PNG encoding) while the charts of atlas i + 1 are
         // fitted by the pool. One atlas at a time would leave a core idle in every serial step.
         let mut pipeline = || {
-            let mut pending =
-                (!layout.atlases.is_empty()).then(|| fit(0, &|| observer.baked_one()));
+            let mut pending = (!layout.atlases.is_empty()).then(|| fit(0, &|| observer.step()));
             for i in 1..=layout.atlases.len() {
                 let (finished, fitted) = std::thread::scope(|step| {
                     let finishing = step.spawn(|| pending.take().map(&mut finish));
-                    let fitted =
-                        (i < layout.atlases.len()).then(|| fit(i, &|| observer.baked_one()));
+                    let fitted = (i < layout.atlases.len()).then(|| fit(i, &|| observer.step()));
                     let finished = finishing
                         .join()
                         .unwrap_or_else(|p| std::panic::resume_unwind(p));
@@ -321,8 +331,8 @@ pub fn bake(
         mesh.triangle_count()
     ));
     observer.stage(&format!(
-        "bake: {} atlases written ({s:.2} s)",
-        layout.atlases.len()
+        "bake: {} written ({s:.2} s)",
+        count(layout.atlases.len() as u64, "atlas", "atlases")
     ));
     let (error, s) = record.stage("error", || meter.finish(scene, &charts));
     // The error's time also holds placing its points and the lookups done atlas by atlas.
@@ -474,10 +484,15 @@ fn measure_charts(
     settings: &Settings,
     observer: &dyn Observer,
 ) -> MeasuredCharts {
+    observer.begin("chart textures", charts.len() as u64);
     let measured: Vec<Measured> = charts
         .par_iter()
         .zip(&frames)
-        .flat_map_iter(|(chart, frame)| textures(scene, chart, frame, tonemap, settings))
+        .flat_map_iter(|(chart, frame)| {
+            let measured = textures(scene, chart, frame, tonemap, settings);
+            observer.step();
+            measured
+        })
         .collect();
     // The two stages interleave; their wall time is shared in proportion to their work.
     let wall = start.elapsed().as_secs_f64();
@@ -502,8 +517,9 @@ fn measure_charts(
     let full: u64 = out.frames.iter().map(|r| r.texels()).sum();
     let tiles = out.charts.iter().filter(|c| c.tile.is_some()).count();
     observer.stage(&format!(
-        "chart textures: {full} texels at full resolution; {} charts cut into {tiles} tiles ({:.2} s)",
-        charts::tiled_count(&out.charts),
+        "chart textures: {full} texels at full resolution; {} cut into {} ({:.2} s)",
+        count(charts::tiled_count(&out.charts) as u64, "chart", "charts"),
+        count(tiles as u64, "tile", "tiles"),
         wall * share
     ));
     let compressed: Vec<u64> = out

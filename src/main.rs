@@ -40,7 +40,7 @@ struct InputArgs {
     #[arg(long, value_enum, default_value_t = MissingIlluminance::Error)]
     missing_illuminance: MissingIlluminance,
     /// Most triangles the scene may hold after instancing (checked before any geometry is read).
-    #[arg(long, default_value_t = lumatlas::scene::read::DEFAULT_MAX_TRIANGLES)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = lumatlas::scene::read::DEFAULT_MAX_TRIANGLES)]
     max_triangles: u64,
 }
 
@@ -52,13 +52,13 @@ struct BakeArgs {
     #[arg(long, value_enum, default_value_t = ChartMethod::Planar)]
     charts: ChartMethod,
     /// Stage 1: largest angle between a triangle's normal and its chart's direction, degrees.
-    #[arg(long, default_value_t = lumatlas::charts::DEFAULT_NORMAL_ANGLE_DEG)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = lumatlas::charts::DEFAULT_NORMAL_ANGLE_DEG)]
     normal_angle: f64,
     /// Stage 2: texel size, metres (never coarser than the base colour texture on a chart).
-    #[arg(long, default_value_t = lumatlas::chart_texture::DEFAULT_TEXEL_M)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = lumatlas::chart_texture::DEFAULT_TEXEL_M)]
     texel: f64,
     /// Stage 2: stratified samples per texel.
-    #[arg(long, default_value_t = lumatlas::chart_texture::DEFAULT_JITTER)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = lumatlas::chart_texture::DEFAULT_JITTER)]
     jitter: u32,
     /// Stage 2: what the textures hold.
     #[arg(long, value_enum, default_value_t = Quantity::Luminance)]
@@ -67,34 +67,34 @@ struct BakeArgs {
     #[arg(long, value_enum, default_value_t = Operator::Linear)]
     tonemap: Operator,
     /// White point in the quantity's units (cd/m² or lux), or "auto" (99th percentile over area).
-    #[arg(long, default_value = "auto", value_parser = parse_white)]
+    #[arg(long, allow_negative_numbers = true, default_value = "auto", value_parser = parse_white)]
     white: White,
     /// Stage 3: "good enough", levels of 255: no chart is refined once its largest texel error
     /// is below this (the paper's rule: halve while every texel is within it of its 2×2 mean).
-    #[arg(long, default_value_t = lumatlas::compress::DEFAULT_THRESHOLD)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = lumatlas::compress::DEFAULT_THRESHOLD)]
     threshold: f32,
     /// How chart resolutions are chosen: error (per-chart error curves, one multiplier under
     /// the budget) or paper (isotropic 2×2 halving, then one common scale).
     #[arg(long, value_enum, default_value_t = AllocationMethod::Error)]
     allocation: AllocationMethod,
     /// The finest texel the error allocation may refine a chart to, metres.
-    #[arg(long, default_value_t = lumatlas::settings::DEFAULT_FINEST_TEXEL_M)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = lumatlas::settings::DEFAULT_FINEST_TEXEL_M)]
     finest_texel: f64,
     /// Stage 3: smallest chart texture side, texels.
-    #[arg(long, default_value_t = lumatlas::compress::DEFAULT_MIN_SIZE)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = lumatlas::compress::DEFAULT_MIN_SIZE)]
     min_size: u32,
-    /// Number of atlases.
-    #[arg(long, default_value_t = lumatlas::settings::DEFAULT_ATLASES)]
+    /// Most atlases the bake may use: a budget (a scene that needs fewer gets fewer).
+    #[arg(long, allow_negative_numbers = true, default_value_t = lumatlas::settings::DEFAULT_ATLASES)]
     atlases: u32,
     /// Largest atlas side, texels (a power of two).
-    #[arg(long, default_value_t = lumatlas::settings::DEFAULT_ATLAS_SIZE)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = lumatlas::settings::DEFAULT_ATLAS_SIZE)]
     atlas_size: u32,
     /// How charts are placed in an atlas: shape (coverage masks interlocked), rect (MaxRects
     /// on padded rectangles) or xatlas (xatlas's packer on the charts' triangles).
     #[arg(long, value_enum, default_value_t = Packer::Shape)]
     packer: Packer,
     /// Gutter texels on each side of a chart in an atlas.
-    #[arg(long, default_value_t = lumatlas::settings::DEFAULT_PADDING)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = lumatlas::settings::DEFAULT_PADDING)]
     padding: u32,
     /// Also write atlas_NN.exr with the linear quantity.
     #[arg(long)]
@@ -111,7 +111,7 @@ struct BakeArgs {
     #[arg(long, value_enum, default_value_t = PngCompression::Fast)]
     png_compression: PngCompression,
     /// Largest geometric deviation of the simplified output mesh, metres (0: no simplification).
-    #[arg(long, default_value_t = lumatlas::settings::DEFAULT_SIMPLIFY_ERROR_M)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = lumatlas::settings::DEFAULT_SIMPLIFY_ERROR_M)]
     simplify_error: f64,
 }
 
@@ -129,10 +129,7 @@ fn check_range(what: &str, ok: bool, message: &str) -> Result<(), Failure> {
     if ok {
         Ok(())
     } else {
-        Err(Failure {
-            kind: ErrorKind::Caller,
-            message: format!("{what} {message}"),
-        })
+        Err(Failure::usage(format!("{what} {message}")))
     }
 }
 
@@ -141,7 +138,7 @@ impl BakeArgs {
         check_range(
             "--normal-angle",
             self.normal_angle > 0.0 && self.normal_angle < 90.0,
-            "must be between 0 and 90 degrees",
+            "must be more than 0 and less than 90 degrees",
         )?;
         check_range(
             "--texel",
@@ -224,16 +221,21 @@ impl BakeArgs {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Bake a scene: charts, chart textures, compression (later: atlases and output scenes).
+    /// Bake a scene into texture atlases: atlas_NN.png, scene.wrl (VRML97), scene.gltf + .bin (or
+    /// scene.glb) and report.json.
     Bake {
         /// Input .gltf or .glb file.
         input: PathBuf,
-        /// Output folder (created if missing), replaced as a whole once the bake is written.
+        /// Output folder (created if missing) for the atlases, scenes and report.json; replaced as
+        /// a whole once the bake is written.
         #[arg(short, long)]
         output: PathBuf,
         /// Print a line per stage.
-        #[arg(short, long)]
+        #[arg(short, long, conflicts_with = "quiet")]
         verbose: bool,
+        /// Print nothing but errors: no progress, warnings or summary.
+        #[arg(short, long)]
+        quiet: bool,
         /// Bake into a folder that holds files other than an earlier bake's: replace only
         /// lumatlas's outputs there and keep everything else.
         #[arg(long)]
@@ -250,32 +252,68 @@ enum Command {
         #[command(flatten)]
         input_args: InputArgs,
     },
-    /// Write a deterministic lit sample scene as GLB.
+    /// Write a deterministic lit sample scene: GLB, or .gltf + .bin for a .gltf output.
     Sample {
         /// cornell, room, cabin or gallery.
         name: String,
-        /// Output .glb file.
+        /// Output .glb file (or .gltf, with its buffer as NAME.bin beside it).
         #[arg(short, long)]
         output: PathBuf,
         /// Target triangle count (cabin only; default 1,000,000).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         triangles: Option<usize>,
     },
 }
 
-/// An error as the user sees it: one line, and the exit code of its kind.
+/// An error as the user sees it: one line (none for a closed pipe), and its exit code.
 struct Failure {
-    kind: ErrorKind,
+    code: u8,
     message: String,
+}
+
+/// Exit code of a bad command line: an unknown option, a malformed value or one out of its
+/// range (clap's and ours alike).
+const USAGE: u8 = 2;
+
+impl Failure {
+    fn usage(message: String) -> Failure {
+        Failure {
+            code: USAGE,
+            message,
+        }
+    }
+
+    /// Standard output was closed early (`lumatlas inspect … | head -1`): stop quietly.
+    fn closed_pipe() -> Failure {
+        Failure {
+            code: 0,
+            message: String::new(),
+        }
+    }
 }
 
 impl<E: std::fmt::Display> From<(ErrorKind, E)> for Failure {
     fn from((kind, e): (ErrorKind, E)) -> Self {
         Failure {
-            kind,
+            code: kind.exit_code() as u8,
             message: e.to_string(),
         }
     }
+}
+
+/// Prints `text` and a newline on standard output; a closed pipe ends the run quietly.
+fn print(text: &str) -> Result<(), Failure> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    writeln!(out, "{text}")
+        .and_then(|()| out.flush())
+        .map_err(|e| match e.kind() {
+            std::io::ErrorKind::BrokenPipe => Failure::closed_pipe(),
+            _ => Failure::from((
+                ErrorKind::Caller,
+                format!("cannot write to standard output: {e}"),
+            )),
+        })
 }
 
 impl InputArgs {
@@ -293,46 +331,149 @@ impl InputArgs {
     }
 }
 
-/// `-v`: stage lines on standard error and a progress bar while baking.
-struct Verbose {
-    on: bool,
-    bar: std::sync::OnceLock<indicatif::ProgressBar>,
+/// What a bake shows on standard error: a line per stage with `-v`; progress through each long
+/// stage (a bar on a terminal, else a plain line every few seconds) and warnings unless `-q`.
+struct Console {
+    verbose: bool,
+    quiet: bool,
+    terminal: bool,
+    /// Seconds between plain progress lines.
+    interval_s: f64,
+    progress: std::sync::Mutex<Option<Progress>>,
 }
 
-impl Verbose {
+/// The long stage under way.
+struct Progress {
+    stage: String,
+    done: u64,
+    total: u64,
+    started: Instant,
+    /// When the last plain line was printed (off a terminal).
+    printed: Instant,
+    bar: Option<indicatif::ProgressBar>,
+}
+
+/// Seconds between plain progress lines when standard error is not a terminal (environment
+/// `LUMATLAS_PROGRESS_S` overrides it, for logs that want more or fewer).
+const PLAIN_PROGRESS_S: f64 = 5.0;
+
+impl Console {
+    fn new(verbose: bool, quiet: bool) -> Console {
+        use std::io::IsTerminal;
+        Console {
+            verbose,
+            quiet,
+            terminal: std::io::stderr().is_terminal(),
+            interval_s: std::env::var("LUMATLAS_PROGRESS_S")
+                .ok()
+                .and_then(|s| s.parse::<f64>().ok())
+                .filter(|s| *s >= 0.0)
+                .unwrap_or(PLAIN_PROGRESS_S),
+            progress: std::sync::Mutex::new(None),
+        }
+    }
+
+    /// Prints above the bar, if one is showing.
+    fn eprint(&self, line: &str) {
+        let progress = self.progress.lock().unwrap_or_else(|e| e.into_inner());
+        match progress.as_ref().and_then(|p| p.bar.as_ref()) {
+            Some(bar) => bar.println(line),
+            None => eprintln!("{line}"),
+        }
+    }
+
+    /// A stage line (`-v`).
     fn line(&self, line: &str) {
-        if self.on {
-            match self.bar.get() {
-                Some(bar) if !bar.is_finished() => bar.println(line),
-                _ => eprintln!("{line}"),
-            }
+        if self.verbose {
+            self.eprint(line);
+        }
+    }
+
+    fn warning(&self, warning: &str) {
+        if !self.quiet {
+            self.eprint(&format!("lumatlas: warning: {warning}"));
+        }
+    }
+
+    fn warnings(&self, warnings: &lumatlas::scene::Warnings) {
+        for warning in warnings.lines() {
+            self.warning(&warning);
+        }
+    }
+
+    /// Ends the bar of the stage under way.
+    fn end_progress(&self) {
+        let mut progress = self.progress.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(bar) = progress.take().and_then(|p| p.bar) {
+            bar.finish_and_clear();
         }
     }
 }
 
-impl lumatlas::Observer for Verbose {
+impl lumatlas::Observer for Console {
     fn stage(&self, line: &str) {
-        if let Some(bar) = self.bar.get() {
-            bar.finish_and_clear();
-        }
+        self.end_progress();
         self.line(line);
     }
 
-    fn baking(&self, charts: u64) {
-        if self.on {
-            let bar = indicatif::ProgressBar::new(charts).with_style(
-                indicatif::ProgressStyle::with_template(
-                    "bake: {bar:40} {pos}/{len} charts, {eta} left",
-                )
-                .expect("a valid template"),
-            );
-            let _ = self.bar.set(bar);
+    fn begin(&self, stage: &str, charts: u64) {
+        self.end_progress();
+        if self.quiet {
+            return;
         }
+        // The estimate is our own message, shown once a twentieth is done: indicatif's rate
+        // at the first charts said "6m left" for a 9 s stage.
+        let bar = self.terminal.then(|| {
+            let style = indicatif::ProgressStyle::with_template(
+                "{prefix}: {bar:40} {pos}/{len} charts {msg}",
+            )
+            .expect("a valid template");
+            let bar = indicatif::ProgressBar::new(charts).with_style(style);
+            bar.set_prefix(stage.to_string());
+            bar
+        });
+        let now = Instant::now();
+        *self.progress.lock().unwrap_or_else(|e| e.into_inner()) = Some(Progress {
+            stage: stage.to_string(),
+            done: 0,
+            total: charts,
+            started: now,
+            printed: now,
+            bar,
+        });
     }
 
-    fn baked_one(&self) {
-        if let Some(bar) = self.bar.get() {
-            bar.inc(1);
+    fn step(&self) {
+        let mut progress = self.progress.lock().unwrap_or_else(|e| e.into_inner());
+        let Some(p) = progress.as_mut() else {
+            return;
+        };
+        p.done += 1;
+        let elapsed = p.started.elapsed().as_secs_f64();
+        let left = (p.done * 20 >= p.total && elapsed >= 1.0)
+            .then(|| elapsed * (p.total - p.done.min(p.total)) as f64 / p.done as f64);
+        match &p.bar {
+            Some(bar) => {
+                bar.inc(1);
+                if let Some(left) = left {
+                    bar.set_message(format!("(about {left:.0} s left)"));
+                }
+            }
+            None => {
+                if p.printed.elapsed().as_secs_f64() >= self.interval_s {
+                    p.printed = Instant::now();
+                    let left = left
+                        .map(|s| format!(", about {s:.0} s left"))
+                        .unwrap_or_default();
+                    eprintln!(
+                        "{}: {} of {} charts ({:.0} %, {elapsed:.0} s{left})",
+                        p.stage,
+                        p.done,
+                        p.total,
+                        100.0 * p.done as f64 / p.total.max(1) as f64
+                    );
+                }
+            }
         }
     }
 }
@@ -359,17 +500,15 @@ fn write_failure(path: &Path, e: lumatlas::write::WriteError) -> BakeError {
 
 /// Loads the scene; on failure the warnings counted before it come first (a file of lines only
 /// fails with "no triangles", and the skipped lines say why).
-fn load(input: &Path, options: &LoadOptions) -> Result<lumatlas::Scene, Failure> {
+fn load(
+    input: &Path,
+    options: &LoadOptions,
+    console: &Console,
+) -> Result<lumatlas::Scene, Failure> {
     lumatlas::scene::read::load_counting(input, options).map_err(|failed| {
-        print_warnings(&failed.warnings);
+        console.warnings(&failed.warnings);
         Failure::from((failed.error.kind(), failed.error))
     })
-}
-
-fn print_warnings(warnings: &lumatlas::scene::Warnings) {
-    for warning in warnings.lines() {
-        eprintln!("lumatlas: warning: {warning}");
-    }
 }
 
 /// Bakes `input` into `target` as one unit: every check that needs no work (the input is a
@@ -379,27 +518,23 @@ fn print_warnings(warnings: &lumatlas::scene::Warnings) {
 fn bake(
     input: &Path,
     target: &Path,
-    verbose: bool,
+    observer: &Console,
     force: bool,
     settings: &Settings,
 ) -> Result<(), Failure> {
     lumatlas::scene::read::check_input(input).map_err(|e| (e.kind(), e))?;
     let staging = lumatlas::outdir::prepare(target, input, force).map_err(|e| (e.kind(), e))?;
     let output = staging.dir();
-    let observer = Verbose {
-        on: verbose,
-        bar: std::sync::OnceLock::new(),
-    };
-    let start = Instant::now();
-    let scene = load(input, &settings.input)?;
-    let load_s = start.elapsed().as_secs_f64();
+    let start_all = Instant::now();
+    let scene = load(input, &settings.input, observer)?;
+    let load_s = start_all.elapsed().as_secs_f64();
     observer.line(&format!(
         "load: {} triangles, {} vertices, {} materials ({load_s:.2} s)",
         scene.triangles.len(),
         scene.vertices.len(),
         scene.materials.len()
     ));
-    print_warnings(&scene.warnings);
+    observer.warnings(&scene.warnings);
 
     // The method: atlases of the quantity, for VRML and the unlit glTF.
     let hdr = settings.output.hdr;
@@ -414,8 +549,7 @@ fn bake(
         }
         Ok(())
     };
-    let baked =
-        lumatlas::bake(&scene, settings, &observer, &mut sink).map_err(|e| (e.kind(), e))?;
+    let baked = lumatlas::bake(&scene, settings, observer, &mut sink).map_err(|e| (e.kind(), e))?;
     let files = |prefix: &str, n: usize| -> Vec<String> {
         (0..n)
             .map(|i| atlas_file(prefix, AtlasId(i as u32), "png"))
@@ -434,7 +568,7 @@ fn bake(
                 .map_err(|e| (ErrorKind::Caller, e))?;
         }
         GltfMode::Lightmap => {
-            lightmap_report = Some(lightmap(output, &scene, settings, &baked, &observer)?);
+            lightmap_report = Some(lightmap(output, &scene, settings, &baked, observer)?);
         }
     }
     let write_s = start.elapsed().as_secs_f64();
@@ -464,7 +598,69 @@ fn bake(
         "report: {}",
         target.join(lumatlas::outdir::REPORT).display()
     ));
+    for warning in poor_bake(&report) {
+        observer.warning(&warning);
+    }
+    if !observer.quiet {
+        print(&summary(
+            &target,
+            &report,
+            gltf,
+            start_all.elapsed().as_secs_f64(),
+        ))?;
+    }
     Ok(())
+}
+
+/// Below this PSNR a bake is poor: errors of several levels are common and visible.
+const POOR_PSNR_DB: f64 = 30.0;
+/// Texels coarser than this (an atlas's mean) blur every shadow edge a room has.
+const POOR_TEXEL_M: f64 = 0.1;
+
+/// Warnings for a bake that succeeded but shows badly.
+fn poor_bake(report: &lumatlas::report::Report) -> Vec<String> {
+    let mut warnings = Vec::new();
+    if report.error.psnr < POOR_PSNR_DB {
+        warnings.push(format!(
+            "poor bake: PSNR {:.1} dB is below {POOR_PSNR_DB:.0} dB (use more atlases, a larger \
+             --atlas-size or a finer --texel)",
+            report.error.psnr
+        ));
+    }
+    if let Some(coarse) = report
+        .atlases
+        .iter()
+        .filter(|a| a.texel_size_m > POOR_TEXEL_M)
+        .max_by(|a, b| a.texel_size_m.total_cmp(&b.texel_size_m))
+    {
+        let size = match coarse.texel_size_m {
+            m if m >= 1.0 => format!("{m:.1} m"),
+            m => format!("{:.0} cm", 100.0 * m),
+        };
+        warnings.push(format!(
+            "poor bake: {} has texels of {size} on average, coarser than {:.0} cm",
+            coarse.file,
+            100.0 * POOR_TEXEL_M
+        ));
+    }
+    warnings
+}
+
+/// The one line a successful bake prints.
+fn summary(target: &Path, report: &lumatlas::report::Report, gltf: &str, seconds: f64) -> String {
+    let sizes: std::collections::BTreeSet<String> = report
+        .atlases
+        .iter()
+        .map(|a| format!("{}×{}", a.width, a.height))
+        .collect();
+    let atlases = report.atlases.len();
+    format!(
+        "{}: {atlases} {} ({}), scene.wrl, {gltf}, report.json; PSNR {:.1} dB ({seconds:.1} s)",
+        target.display(),
+        if atlases == 1 { "atlas" } else { "atlases" },
+        sizes.into_iter().collect::<Vec<_>>().join(", "),
+        report.error.psnr
+    )
 }
 
 /// `--gltf-mode lightmap`: a second bake of illuminance alone (no texture detail, so far
@@ -475,7 +671,7 @@ fn lightmap(
     scene: &lumatlas::Scene,
     settings: &Settings,
     main: &lumatlas::Baked,
-    observer: &Verbose,
+    observer: &Console,
 ) -> Result<LightmapReport, Failure> {
     let mut lm = settings.clone();
     lm.texture.quantity = Quantity::Illuminance;
@@ -546,51 +742,99 @@ fn run(cli: Cli) -> Result<(), Failure> {
             input,
             output,
             verbose,
+            quiet,
             force,
             input_args,
             bake_args,
         } => {
             let settings = bake_args.settings(input_args.options())?;
-            bake(&input, &output, verbose, force, &settings)
+            bake(
+                &input,
+                &output,
+                &Console::new(verbose, quiet),
+                force,
+                &settings,
+            )
         }
         Command::Inspect { input, input_args } => {
             let settings = Settings {
                 input: input_args.options(),
                 ..Settings::default()
             };
-            let scene = load(&input, &settings.input)?;
-            println!("{}", input.display());
-            println!("{}", lumatlas::inspect::summarize(&scene));
-            Ok(())
+            let scene = load(&input, &settings.input, &Console::new(false, false))?;
+            print(&input.display().to_string())?;
+            print(&lumatlas::inspect::summarize(&scene).to_string())
         }
         Command::Sample {
             name,
             output,
             triangles,
         } => {
-            let sample =
-                lumatlas::sample::SampleName::parse(&name, triangles).map_err(|e| (e.kind(), e))?;
+            // A name or size the sample does not take is a bad command line.
+            let sample = lumatlas::sample::SampleName::parse(&name, triangles)
+                .map_err(|e| Failure::usage(e.to_string()))?;
             let stats = lumatlas::sample::write(&sample, &output).map_err(|e| (e.kind(), e))?;
             let curved = if stats.curved > 0 {
                 format!(", {} curved surfaces", stats.curved)
             } else {
                 String::new()
             };
-            println!(
+            print(&format!(
                 "{}: {} triangles, {} vertices, {} materials, {} planar surfaces{curved}",
                 output.display(),
                 stats.triangles,
                 stats.vertices,
                 stats.materials,
                 stats.surfaces
-            );
-            Ok(())
+            ))
         }
     }
 }
 
+/// Help and version as clap prints them; every other clap error as one line, like ours.
+fn parse_failure(e: clap::Error) -> ExitCode {
+    use clap::error::ErrorKind as Clap;
+    match e.kind() {
+        Clap::DisplayHelp | Clap::DisplayVersion => {
+            let _ = e.print();
+            ExitCode::SUCCESS
+        }
+        Clap::DisplayHelpOnMissingArgumentOrSubcommand => {
+            let _ = e.print();
+            ExitCode::from(USAGE)
+        }
+        _ => {
+            eprintln!("lumatlas: error: {}", one_line(&e.render().to_string()));
+            ExitCode::from(USAGE)
+        }
+    }
+}
+
+/// Clap's message on one line: its lines up to the usage hint, "error: " dropped, joined.
+fn one_line(message: &str) -> String {
+    let mut line = String::new();
+    for part in message
+        .lines()
+        .map(str::trim)
+        .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"))
+        .filter(|l| !l.is_empty())
+        // "to pass '-x' as a value, use '-- -x'": not how lumatlas takes values.
+        .filter(|l| !(l.starts_with("tip:") && l.contains("use '-- ")))
+    {
+        let part = part.strip_prefix("error: ").unwrap_or(part);
+        if !line.is_empty() {
+            line.push_str(if line.ends_with(':') { " " } else { "; " });
+        }
+        line.push_str(part);
+    }
+    line
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return parse_failure(e),
+    };
     // A panic is a bug in lumatlas: report it in one line with its own exit code, never a trace.
     std::panic::set_hook(Box::new(|info| {
         let location = info
@@ -608,8 +852,10 @@ fn main() -> ExitCode {
     match std::panic::catch_unwind(|| run(cli)) {
         Ok(Ok(())) => ExitCode::SUCCESS,
         Ok(Err(failure)) => {
-            eprintln!("lumatlas: error: {}", failure.message);
-            ExitCode::from(failure.kind.exit_code() as u8)
+            if !failure.message.is_empty() {
+                eprintln!("lumatlas: error: {}", failure.message);
+            }
+            ExitCode::from(failure.code)
         }
         Err(_) => ExitCode::from(ErrorKind::Internal.exit_code() as u8),
     }

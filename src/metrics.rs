@@ -709,7 +709,7 @@ impl ErrorReport {
     /// The terminal line.
     pub fn line(&self) -> String {
         format!(
-            "error: PSNR {:.1} dB, RMSE {:.2}, p99 {:.1}, p99.9 {:.1}, max {:.0} levels, mean relative {:.1} % ({} points on the output mesh, {:.3} mm from the input on average, up to {:.2} mm)",
+            "measured: PSNR {:.1} dB, RMSE {:.2}, p99 {:.1}, p99.9 {:.1}, max {:.0} levels, mean relative {:.1} % ({} points on the output mesh, {:.3} mm from the input on average, up to {:.2} mm)",
             self.psnr,
             self.rmse,
             self.p99,

@@ -80,14 +80,14 @@ fn malformed_inputs_fail_in_one_line_without_panicking() {
 }
 
 #[test]
-fn unknown_sample_is_a_callers_mistake() {
+fn unknown_sample_is_a_bad_command_line() {
     let out = lumatlas(&[
         "sample",
         "castle",
         "-o",
         temp("castle.glb").to_str().unwrap(),
     ]);
-    assert_eq!(out.status.code(), Some(3));
+    assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8(out.stderr)
         .unwrap()
         .contains("unknown sample \"castle\""));
@@ -99,7 +99,7 @@ fn unknown_sample_is_a_callers_mistake() {
         "-o",
         temp("r.glb").to_str().unwrap(),
     ]);
-    assert_eq!(out.status.code(), Some(3));
+    assert_eq!(out.status.code(), Some(2));
 }
 
 #[test]
@@ -257,7 +257,7 @@ fn bake_refuses_bad_options_before_reading() {
         "--atlas-size",
         "1000",
     ]);
-    assert_eq!(out.status.code(), Some(3));
+    assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8(out.stderr)
         .unwrap()
         .contains("--atlas-size must be a power of two"));
@@ -315,7 +315,7 @@ fn an_impossible_budget_fails_with_the_numbers() {
     assert_eq!(out.status.code(), Some(3));
     let stderr = String::from_utf8(out.stderr).unwrap();
     assert!(
-        stderr.contains("1 atlases of 64×64 cannot hold the")
+        stderr.contains("1 atlas of 64×64 cannot hold the")
             && stderr.contains("texels with padding"),
         "{stderr}"
     );
@@ -369,5 +369,214 @@ fn the_input_folder_is_refused_as_output() {
     assert_eq!(
         std::fs::read(dir.join("scene.glb")).unwrap(),
         std::fs::read(repo("samples/cornell.glb")).unwrap()
+    );
+}
+
+/// Runs `lumatlas bake ROOM -o DIR ARGS…` with `env`, for the manners tests.
+fn bake_room(folder: &str, args: &[&str], env: &[(&str, &str)]) -> std::process::Output {
+    let dir = temp(folder);
+    let mut command = std::process::Command::new(env!("CARGO_BIN_EXE_lumatlas"));
+    command
+        .args(["bake", repo("samples/room.glb").to_str().unwrap(), "-o"])
+        .arg(&dir)
+        .arg("--force")
+        .args(args);
+    for (k, v) in env {
+        command.env(k, v);
+    }
+    command.output().expect("runs")
+}
+
+#[test]
+fn every_command_line_error_is_one_line_with_exit_2() {
+    // Clap's own errors (malformed values, unknown options, a missing -o) and ours (values out
+    // of range, negative numbers taken as values and then judged) read alike.
+    let cases: &[(&[&str], &str)] = &[
+        (&["--white", "0"], "--white"),
+        (&["--white=-5"], "\"-5\" is neither"),
+        (&["--white", "nan"], "--white"),
+        (
+            &["--texel", "0"],
+            "--texel must be a positive number of metres",
+        ),
+        (
+            &["--texel", "-1"],
+            "--texel must be a positive number of metres",
+        ),
+        (&["--atlases", "0"], "--atlases must be at least 1"),
+        (&["--atlases", "-1"], "--atlases"),
+        (
+            &["--atlas-size", "1000"],
+            "--atlas-size must be a power of two",
+        ),
+        (
+            &["--normal-angle", "0"],
+            "more than 0 and less than 90 degrees",
+        ),
+        (
+            &["--normal-angle", "90"],
+            "more than 0 and less than 90 degrees",
+        ),
+        (&["--bogus"], "unexpected argument '--bogus'"),
+        (&["-v", "-q"], "cannot be used with"),
+    ];
+    for (args, says) in cases {
+        let out = bake_room("manners", args, &[]);
+        let stderr = String::from_utf8(out.stderr).unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert_eq!(stderr.lines().count(), 1, "{args:?}: {stderr}");
+        assert!(
+            stderr.starts_with("lumatlas: error: "),
+            "{args:?}: {stderr}"
+        );
+        assert!(stderr.contains(says), "{args:?}: {stderr}");
+        assert!(!stderr.contains("use '-- "), "{args:?}: {stderr}");
+    }
+    let out = lumatlas(&["bake", repo("samples/room.glb").to_str().unwrap()]);
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(
+        stderr.trim_end(),
+        "lumatlas: error: the following required arguments were not provided: --output <OUTPUT>"
+    );
+}
+
+#[test]
+fn a_closed_pipe_ends_quietly() {
+    // The reading end is closed before inspect writes (it reads the room first).
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_lumatlas"))
+        .args(["inspect", repo("samples/room.glb").to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn a_bake_says_one_line_quietly_nothing_and_warns_when_poor() {
+    // Off a terminal and with no progress line due (the interval is a day), a bake prints one
+    // line, its summary, on standard output.
+    let out = bake_room("summary", &[], &[("LUMATLAS_PROGRESS_S", "86400")]);
+    let (stdout, stderr) = (
+        String::from_utf8(out.stdout).unwrap(),
+        String::from_utf8(out.stderr).unwrap(),
+    );
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.is_empty(), "{stderr}");
+    assert_eq!(stdout.lines().count(), 1, "{stdout}");
+    for part in [
+        "atlases (",
+        "scene.wrl",
+        "scene.gltf",
+        "report.json",
+        "PSNR",
+        " dB (",
+    ] {
+        assert!(stdout.contains(part), "{part:?} not in {stdout}");
+    }
+    // Progress lines every 0 s: one per chart of each long stage, with its counts.
+    let out = bake_room("progress", &[], &[("LUMATLAS_PROGRESS_S", "0")]);
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert!(out.status.success(), "{stderr}");
+    for stage in ["chart textures: ", "bake: "] {
+        let lines: Vec<&str> = stderr.lines().filter(|l| l.starts_with(stage)).collect();
+        assert!(lines.len() > 10, "{stage}: {stderr}");
+        assert!(lines.iter().all(|l| l.contains(" charts (")), "{stderr}");
+    }
+    // -q: nothing at all, even with progress lines due.
+    let out = bake_room("quiet", &["-q"], &[("LUMATLAS_PROGRESS_S", "0")]);
+    assert!(out.status.success());
+    assert!(out.stdout.is_empty() && out.stderr.is_empty());
+    // 100 m texels: a bake that succeeds but shows badly warns (unless -q).
+    let out = bake_room("poor", &["--texel", "100"], &[]);
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("lumatlas: warning: poor bake: PSNR"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("coarser than 10 cm"), "{stderr}");
+    let out = bake_room("poor-quiet", &["--texel", "100", "-q"], &[]);
+    assert!(out.stderr.is_empty() && out.stdout.is_empty());
+    // -v: a line per stage, none of them reads like an error.
+    let out = bake_room("verbose", &["-v"], &[]);
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        stderr.lines().any(|l| l.starts_with("measured: PSNR")),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("error:"), "{stderr}");
+    assert!(
+        !stderr.contains("1 charts") && !stderr.contains("1 atlases"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn help_says_what_each_option_does() {
+    let out = lumatlas(&["bake", "--help"]);
+    let help = String::from_utf8(out.stdout).unwrap();
+    assert!(out.status.success());
+    assert!(!help.contains("later:"), "{help}");
+    for says in [
+        "report.json",
+        "scene.wrl",
+        "a budget",
+        "Print nothing but errors",
+    ] {
+        assert!(help.contains(says), "{says:?} not in {help}");
+    }
+}
+
+#[test]
+fn sample_writes_gltf_and_bin_when_asked_and_checks_its_output_first() {
+    let gltf = temp("sample-split/cornell.gltf");
+    std::fs::create_dir_all(gltf.parent().unwrap()).unwrap();
+    let out = lumatlas(&["sample", "cornell", "-o", gltf.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json = read_json(&gltf);
+    assert_eq!(json["buffers"][0]["uri"], "cornell.bin");
+    let bin = std::fs::metadata(gltf.with_file_name("cornell.bin")).unwrap();
+    assert_eq!(Some(bin.len()), json["buffers"][0]["byteLength"].as_u64());
+    // The same scene as the GLB: inspect reads both alike.
+    let glb = temp("sample-split/cornell.glb");
+    assert!(
+        lumatlas(&["sample", "cornell", "-o", glb.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let summary = |path: &Path| {
+        let text =
+            String::from_utf8(lumatlas(&["inspect", path.to_str().unwrap()]).stdout).unwrap();
+        text.lines().skip(1).collect::<Vec<_>>().join("\n")
+    };
+    assert_eq!(summary(&gltf), summary(&glb));
+    // An unwritable output fails before the 3M cabin is generated (about 40 s).
+    let start = std::time::Instant::now();
+    let out = lumatlas(&[
+        "sample",
+        "cabin",
+        "--triangles",
+        "3000000",
+        "-o",
+        "/nonexistent-folder/cabin.glb",
+    ]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(
+        start.elapsed().as_secs_f64() < 10.0,
+        "{:?}",
+        start.elapsed()
     );
 }

@@ -187,16 +187,91 @@ pub fn generate(sample: &SampleName) -> Result<(Vec<u8>, SampleStats), SampleErr
     build(blueprint)
 }
 
-/// Generates a sample and writes it to `path` (atomically: a partial file never has its name).
+/// Generates a sample and writes it to `path` (atomically: a partial file never has its name):
+/// GLB, or for a `.gltf` path the JSON there and its buffer beside it as `NAME.bin`. The file
+/// is created before the scene is generated (a large cabin takes seconds), so an unwritable
+/// path fails at once.
 pub fn write(sample: &SampleName, path: &Path) -> Result<SampleStats, SampleError> {
-    let (bytes, stats) = generate(sample)?;
-    crate::write::atomic_write(path, |w| std::io::Write::write_all(w, &bytes)).map_err(
-        |e| match e {
-            crate::write::WriteError::Io { path, source } => SampleError::Write { path, source },
-            crate::write::WriteError::Encode(message) => SampleError::Encode(message),
-        },
-    )?;
-    Ok(stats)
+    let gltf = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("gltf"));
+    let mut outcome = None;
+    let written = crate::write::atomic_write(path, |w| {
+        let (bytes, stats) = match generate(sample) {
+            Ok(generated) => generated,
+            Err(e) => {
+                outcome = Some(Err(e));
+                return Err(std::io::Error::other("not generated"));
+            }
+        };
+        let bytes = if gltf {
+            match separate_buffer(&bytes, path) {
+                Ok(json) => json,
+                Err(e) => {
+                    outcome = Some(Err(e));
+                    return Err(std::io::Error::other("not written"));
+                }
+            }
+        } else {
+            bytes
+        };
+        outcome = Some(Ok(stats));
+        std::io::Write::write_all(w, &bytes)
+    });
+    match (written, outcome) {
+        (_, Some(Err(e))) => Err(e),
+        (Err(e), _) => Err(write_error(e)),
+        (Ok(()), Some(Ok(stats))) => Ok(stats),
+        (Ok(()), None) => Err(SampleError::Encode("nothing generated".to_string())),
+    }
+}
+
+fn write_error(e: crate::write::WriteError) -> SampleError {
+    match e {
+        crate::write::WriteError::Io { path, source } => SampleError::Write { path, source },
+        crate::write::WriteError::Encode(message) => SampleError::Encode(message),
+    }
+}
+
+/// A GLB's JSON with its buffer moved to `NAME.bin` beside `gltf` (written here): the JSON
+/// bytes to write to `gltf`.
+fn separate_buffer(glb: &[u8], gltf: &Path) -> Result<Vec<u8>, SampleError> {
+    let internal = |what: &str| SampleError::Encode(format!("GLB split: {what}"));
+    let word = |at: usize| -> Result<usize, SampleError> {
+        glb.get(at..at + 4)
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize)
+            .ok_or_else(|| internal("truncated"))
+    };
+    // Header (12 bytes), then the JSON chunk and the BIN chunk, each length + type + data.
+    let json_len = word(12)?;
+    let json = glb
+        .get(20..20 + json_len)
+        .ok_or_else(|| internal("JSON chunk"))?;
+    let bin_at = 20 + json_len;
+    let bin_len = word(bin_at)?;
+    let bin = glb
+        .get(bin_at + 8..bin_at + 8 + bin_len)
+        .ok_or_else(|| internal("BIN chunk"))?;
+    let mut document: serde_json::Value =
+        serde_json::from_slice(json).map_err(|e| internal(&e.to_string()))?;
+    let buffer = &mut document["buffers"][0];
+    let byte_length = buffer["byteLength"]
+        .as_u64()
+        .ok_or_else(|| internal("buffer length"))? as usize;
+    let stem = gltf
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "scene".to_string());
+    let name = format!("{stem}.bin");
+    buffer["uri"] = serde_json::Value::String(name.clone());
+    let bin = bin
+        .get(..byte_length)
+        .ok_or_else(|| internal("buffer longer than its chunk"))?;
+    crate::write::atomic_write(&gltf.with_file_name(&name), |w| {
+        std::io::Write::write_all(w, bin)
+    })
+    .map_err(write_error)?;
+    serde_json::to_vec(&document).map_err(|e| internal(&e.to_string()))
 }
 
 fn build(blueprint: Blueprint) -> Result<(Vec<u8>, SampleStats), SampleError> {
