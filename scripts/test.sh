@@ -11,13 +11,22 @@ echo "== cargo fmt --check"
 cargo fmt --check --all
 echo "== cargo clippy -D warnings"
 cargo clippy --release --workspace --all-targets --quiet -- -D warnings
+echo "== the library without its default features (no sample scenes: no bvh, no nalgebra)"
+cargo check --release --lib --no-default-features --quiet
+if cargo tree --no-default-features -e normal --prefix none | grep -qE '^(bvh|nalgebra) '; then
+  echo "bvh or nalgebra is still a dependency without the sample feature" >&2
+  exit 1
+fi
 echo "== cargo test --release"
 cargo test --release --workspace
 echo "== glTF validator on the samples"
 cabin="$(mktemp -d)/cabin.glb"
 cargo run --release --quiet -- sample cabin --triangles 100000 -o "$cabin"
+# The same sample as .gltf + .bin.
+split="$(dirname "$cabin")/cornell.gltf"
+cargo run --release --quiet -- sample cornell -o "$split"
 scripts/validate_gltf.sh --max-warnings 0 samples/cornell.glb samples/room.glb samples/gallery.glb \
-  "$cabin"
+  "$cabin" "$split"
 echo "== bake the room; validate its glTF in both modes; render its VRML in view3dscene"
 out="$(mktemp -d)"
 cargo run --release --quiet -- bake samples/room.glb -o "$out"

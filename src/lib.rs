@@ -34,6 +34,7 @@ pub mod output;
 pub mod pack;
 pub mod raster;
 pub mod report;
+#[cfg(feature = "sample")]
 pub mod sample;
 pub mod scene;
 pub mod search;

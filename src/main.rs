@@ -253,6 +253,7 @@ enum Command {
         input_args: InputArgs,
     },
     /// Write a deterministic lit sample scene: GLB, or .gltf + .bin for a .gltf output.
+    #[cfg(feature = "sample")]
     Sample {
         /// cornell, room, cabin or gallery.
         name: String,
@@ -765,6 +766,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             print(&input.display().to_string())?;
             print(&lumatlas::inspect::summarize(&scene).to_string())
         }
+        #[cfg(feature = "sample")]
         Command::Sample {
             name,
             output,
