@@ -263,3 +263,31 @@ impl BakeError {
         ErrorKind::Caller
     }
 }
+
+/// Errors of [`crate::bake_dir::bake_to_dir`]: the whole job of `lumatlas bake`.
+#[derive(Debug, thiserror::Error)]
+pub enum BakeDirError {
+    /// The input is missing, unreadable, malformed or unsupported.
+    #[error(transparent)]
+    Input(#[from] LoadError),
+    /// The output folder cannot be used (or replaced) as asked.
+    #[error(transparent)]
+    Output(#[from] crate::outdir::OutdirError),
+    #[error(transparent)]
+    Bake(#[from] BakeError),
+    /// A scene, texture or report file could not be written.
+    #[error(transparent)]
+    Write(#[from] crate::write::WriteError),
+}
+
+impl BakeDirError {
+    /// Whose fault this is (the exit code's kind).
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            BakeDirError::Input(e) => e.kind(),
+            BakeDirError::Output(e) => e.kind(),
+            BakeDirError::Bake(e) => e.kind(),
+            BakeDirError::Write(_) => ErrorKind::Caller,
+        }
+    }
+}

@@ -1,7 +1,8 @@
 //! lumatlas: bakes the per-vertex illuminance of lighting-simulation glTF scenes into texture
 //! atlases on a coarse mesh, written as VRML97 and glTF.
 //!
-//! The pipeline, one module per stage (see `DEVELOPERS.md` for the method), run by [`bake`]:
+//! The pipeline, one module per stage (see `DEVELOPERS.md` for the method), run by [`bake`];
+//! [`bake_dir::bake_to_dir`] is the whole job of `lumatlas bake` (a scene file into a folder):
 //! - [`scene`]: the glTF reader and the scene model every stage reads;
 //! - [`charts`] (stage 1), [`tonemap`] (the global operator), [`chart_texture`] (stage 2),
 //!   [`compress`] (stage 3: error curves, or the paper's halving), [`allocate`], [`group`] and
@@ -16,6 +17,7 @@
 #![forbid(unsafe_code)]
 
 pub mod allocate;
+pub mod bake_dir;
 pub mod chart_texture;
 pub mod charts;
 pub mod compress;
@@ -104,6 +106,8 @@ pub trait Observer: Sync {
     fn begin(&self, _stage: &str, _charts: u64) {}
     /// One more chart of the stage begun last is done (called from any thread).
     fn step(&self) {}
+    /// A warning about the input (degenerate triangles, NaN, …), one line.
+    fn warning(&self, _warning: &str) {}
 }
 
 /// `n` and the noun in its number: "1 atlas", "2 atlases".

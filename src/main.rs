@@ -9,16 +9,12 @@ use lumatlas::chart_texture::TextureSettings;
 use lumatlas::charts::{ChartMethod, ChartSettings};
 use lumatlas::compress::CompressSettings;
 use lumatlas::error::ErrorKind;
-use lumatlas::output::Split;
-use lumatlas::report::LightmapReport;
 use lumatlas::scene::{LoadOptions, MemoryLimit, MissingIlluminance};
 use lumatlas::settings::{AllocationMethod, AllocationSettings, AtlasSettings, Packer};
 use lumatlas::settings::{GltfMode, OutputSettings, PngCompression, SimplifySettings};
 use lumatlas::shading::Quantity;
-use lumatlas::tonemap::ToneMap;
 use lumatlas::tonemap::{Operator, TonemapSettings, White};
-use lumatlas::write::gltf::Look;
-use lumatlas::{AtlasId, BakeError, BakedAtlas, Settings};
+use lumatlas::Settings;
 
 #[derive(Parser)]
 #[command(
@@ -417,6 +413,10 @@ impl lumatlas::Observer for Console {
         self.line(line);
     }
 
+    fn warning(&self, warning: &str) {
+        Console::warning(self, warning);
+    }
+
     fn begin(&self, stage: &str, charts: u64) {
         self.end_progress();
         if self.quiet {
@@ -479,26 +479,6 @@ impl lumatlas::Observer for Console {
     }
 }
 
-/// The name of atlas `id`: `PREFIX_NN.EXTENSION`.
-fn atlas_file(prefix: &str, id: AtlasId, extension: &str) -> String {
-    format!("{prefix}_{:02}.{extension}", id.0)
-}
-
-/// A writer's error as the bake's: the writer's message already names the path, so only its
-/// cause is kept (else "cannot write X: cannot write X: ...").
-fn write_failure(path: &Path, e: lumatlas::write::WriteError) -> BakeError {
-    match e {
-        lumatlas::write::WriteError::Io { path, source } => BakeError::Write {
-            path,
-            message: source.to_string(),
-        },
-        lumatlas::write::WriteError::Encode(message) => BakeError::Write {
-            path: path.to_path_buf(),
-            message,
-        },
-    }
-}
-
 /// Loads the scene; on failure the warnings counted before it come first (a file of lines only
 /// fails with "no triangles", and the skipped lines say why).
 fn load(
@@ -512,102 +492,32 @@ fn load(
     })
 }
 
-/// Bakes `input` into `target` as one unit: every check that needs no work (the input is a
-/// regular file, the output location is usable) comes first, the files are written into a
-/// staging folder, and [`lumatlas::outdir::Staging::commit`] moves them into place only once all
-/// are written. A failure drops the staging folder and leaves `target` as it was.
+/// Bakes `input` into `target` ([`lumatlas::bake_dir::bake_to_dir`]), then says how it went:
+/// a poor bake's warnings and the summary line.
 fn bake(
     input: &Path,
     target: &Path,
-    observer: &Console,
+    console: &Console,
     force: bool,
     settings: &Settings,
 ) -> Result<(), Failure> {
-    lumatlas::scene::read::check_input(input).map_err(|e| (e.kind(), e))?;
-    let staging = lumatlas::outdir::prepare(target, input, force).map_err(|e| (e.kind(), e))?;
-    let output = staging.dir();
-    let start_all = Instant::now();
-    let scene = load(input, &settings.input, observer)?;
-    let load_s = start_all.elapsed().as_secs_f64();
-    observer.line(&format!(
-        "load: {} triangles, {} vertices, {} materials ({load_s:.2} s)",
-        scene.triangles.len(),
-        scene.vertices.len(),
-        scene.materials.len()
-    ));
-    observer.warnings(&scene.warnings);
-
-    // The method: atlases of the quantity, for VRML and the unlit glTF.
-    let hdr = settings.output.hdr;
-    let png_compression = settings.output.png_compression;
-    let mut sink = |id: AtlasId, atlas: &BakedAtlas| -> Result<(), BakeError> {
-        let png = output.join(atlas_file("atlas", id, "png"));
-        lumatlas::write::write_png(&png, atlas.display, png_compression)
-            .map_err(|e| write_failure(&png, e))?;
-        if hdr {
-            let exr = output.join(atlas_file("atlas", id, "exr"));
-            lumatlas::raster::write_exr(&exr, atlas.image).map_err(|e| write_failure(&exr, e))?;
-        }
-        Ok(())
-    };
-    let baked = lumatlas::bake(&scene, settings, observer, &mut sink).map_err(|e| (e.kind(), e))?;
-    let files = |prefix: &str, n: usize| -> Vec<String> {
-        (0..n)
-            .map(|i| atlas_file(prefix, AtlasId(i as u32), "png"))
-            .collect()
-    };
-    let atlases = files("atlas", baked.layout.atlases.len());
-
     let start = Instant::now();
-    let mesh = &baked.mesh;
-    lumatlas::write::vrml::write(output, mesh, &atlases).map_err(|e| (ErrorKind::Caller, e))?;
-    let mut lightmap_report = None;
-    match settings.output.gltf_mode {
-        GltfMode::Unlit => {
-            let look = Look::Unlit { atlases: &atlases };
-            lumatlas::write::gltf::write(output, mesh, look, settings.output.glb)
-                .map_err(|e| (ErrorKind::Caller, e))?;
-        }
-        GltfMode::Lightmap => {
-            lightmap_report = Some(lightmap(output, &scene, settings, &baked, observer)?);
-        }
-    }
-    let write_s = start.elapsed().as_secs_f64();
-    let gltf = if settings.output.glb {
-        "scene.glb"
-    } else {
-        "scene.gltf, scene.bin"
-    };
-    observer.line(&format!(
-        "write: {gltf}, scene.wrl with {} triangles ({write_s:.2} s)",
-        mesh.triangle_count()
-    ));
-
-    let timings = [("load".to_string(), load_s), ("write".to_string(), write_s)]
-        .into_iter()
-        .collect();
-    let mut report = lumatlas::report::build(input, &scene, &baked, &atlases, timings);
-    report.triangles_out = mesh.triangle_count();
-    report.lightmap = lightmap_report;
-    report.files = staging.written().map_err(|e| (e.kind(), e))?;
-    report.files.push(lumatlas::outdir::REPORT.to_string());
-    report.files.sort();
-    lumatlas::report::write(output, &report).map_err(|e| (ErrorKind::Caller, e))?;
-    let target = staging.target().to_path_buf();
-    staging.commit().map_err(|e| (e.kind(), e))?;
-    observer.line(&format!(
-        "report: {}",
-        target.join(lumatlas::outdir::REPORT).display()
-    ));
+    let report = lumatlas::bake_dir::bake_to_dir(input, target, settings, force, console)
+        .map_err(|e| (e.kind(), e))?;
     for warning in poor_bake(&report) {
-        observer.warning(&warning);
+        console.warning(&warning);
     }
-    if !observer.quiet {
+    if !console.quiet {
+        let gltf = if settings.output.glb {
+            "scene.glb"
+        } else {
+            "scene.gltf, scene.bin"
+        };
         print(&summary(
-            &target,
+            target,
             &report,
             gltf,
-            start_all.elapsed().as_secs_f64(),
+            start.elapsed().as_secs_f64(),
         ))?;
     }
     Ok(())
@@ -662,79 +572,6 @@ fn summary(target: &Path, report: &lumatlas::report::Report, gltf: &str, seconds
         sizes.into_iter().collect::<Vec<_>>().join(", "),
         report.error.psnr
     )
-}
-
-/// `--gltf-mode lightmap`: a second bake of illuminance alone (no texture detail, so far
-/// smaller atlases), the input's base colour textures exported, and `scene.gltf` with the input
-/// materials on TEXCOORD_0 and the illuminance atlases on TEXCOORD_1 through `MOZ_lightmap`.
-fn lightmap(
-    output: &Path,
-    scene: &lumatlas::Scene,
-    settings: &Settings,
-    main: &lumatlas::Baked,
-    observer: &Console,
-) -> Result<LightmapReport, Failure> {
-    let mut lm = settings.clone();
-    lm.texture.quantity = Quantity::Illuminance;
-    lm.tonemap = TonemapSettings::default();
-    let png_compression = settings.output.png_compression;
-    let mut sink = |id: AtlasId, atlas: &BakedAtlas| -> Result<(), BakeError> {
-        let png = output.join(atlas_file("lightmap", id, "png"));
-        let lightmap = lumatlas::raster::linear_rgb8(atlas.image, atlas.tonemap.white);
-        lumatlas::write::write_png(&png, &lightmap, png_compression)
-            .map_err(|e| write_failure(&png, e))
-    };
-    observer.line("lightmap: baking illuminance atlases");
-    let baked = lumatlas::bake(scene, &lm, observer, &mut sink).map_err(|e| (e.kind(), e))?;
-    let lightmaps: Vec<String> = (0..baked.layout.atlases.len())
-        .map(|i| atlas_file("lightmap", AtlasId(i as u32), "png"))
-        .collect();
-    // The input's base colour textures, as files beside the scene.
-    let mut textures = Vec::with_capacity(scene.textures.len());
-    for (i, texture) in scene.textures.iter().enumerate() {
-        let name = format!("texture_{i:02}.png");
-        lumatlas::write::write_png(&output.join(&name), &texture.image, png_compression)
-            .map_err(|e| (ErrorKind::Caller, e))?;
-        textures.push(name);
-    }
-    let (charts, layout) = (&baked.charts, &baked.layout);
-    let mut mesh =
-        lumatlas::output::build(scene, charts, layout, baked.layout_padding, Split::Material);
-    let placing = (charts.as_slice(), layout, baked.layout_padding);
-    lumatlas::simplify::simplify(&mut mesh, settings.simplify.max_error_m, Some(placing));
-    let scale = baked.tonemap.white;
-    let intensity = lightmap_intensity(scale, &main.tonemap);
-    let look = Look::Lightmap {
-        scene,
-        textures: &textures,
-        lightmaps: &lightmaps,
-        intensity,
-    };
-    lumatlas::write::gltf::write(output, &mesh, look, settings.output.glb)
-        .map_err(|e| (ErrorKind::Caller, e))?;
-    Ok(LightmapReport {
-        files: lightmaps,
-        scale_lux: scale,
-        intensity,
-        triangles: mesh.triangle_count(),
-        atlases: baked
-            .layout
-            .atlases
-            .iter()
-            .map(|a| (a.width, a.height))
-            .collect(),
-    })
-}
-
-/// The `MOZ_lightmap` intensity (README, "Lightmap convention"): viewers show
-/// `texel × intensity × ρ/π`; a texel t means `t × scale` lux, so intensity `scale / L_white`
-/// shows ρE/π relative to the main bake's white luminance (white / π for an illuminance bake).
-fn lightmap_intensity(scale: f32, main: &ToneMap) -> f32 {
-    let white_luminance = match main.quantity {
-        Quantity::Luminance => main.white,
-        Quantity::Illuminance => main.white / std::f32::consts::PI,
-    };
-    scale / white_luminance
 }
 
 fn run(cli: Cli) -> Result<(), Failure> {

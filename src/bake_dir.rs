@@ -1,0 +1,216 @@
+//! The whole job of `lumatlas bake`: a scene file baked into a folder of atlases, scenes and
+//! `report.json`, as one unit ([`crate::outdir`]): every check that needs no work comes first,
+//! the files are written into a staging folder, and they replace the folder's earlier bake only
+//! once all are written. A failure leaves the folder as it was.
+//!
+//! ```
+//! use lumatlas::{bake_dir::bake_to_dir, Quiet, Settings};
+//! use std::path::Path;
+//!
+//! let out = std::env::temp_dir().join(format!("lumatlas-doc-{}", std::process::id()));
+//! let report = bake_to_dir(
+//!     Path::new("samples/cornell.glb"),
+//!     &out,
+//!     &Settings::default(),
+//!     false, // refuse a folder holding files no earlier bake wrote
+//!     &Quiet,
+//! )?;
+//! assert!(out.join("scene.wrl").exists() && out.join("report.json").exists());
+//! assert!(report.error.psnr > 40.0);
+//! # std::fs::remove_dir_all(&out).unwrap();
+//! # Ok::<(), lumatlas::error::BakeDirError>(())
+//! ```
+
+use std::path::Path;
+use std::time::Instant;
+
+use crate::error::{BakeDirError, BakeError};
+use crate::report::{LightmapReport, Report};
+use crate::settings::{GltfMode, Settings};
+use crate::shading::Quantity;
+use crate::tonemap::{ToneMap, TonemapSettings};
+use crate::write::gltf::Look;
+use crate::{AtlasId, BakedAtlas, Observer};
+
+/// Bakes the scene file `input` into the folder `target` (see the module documentation) and
+/// returns the report it wrote there. `force` allows a folder holding files no earlier bake
+/// recorded: only lumatlas's outputs there are replaced. The observer hears the stage lines,
+/// the input's warnings and the progress of the long stages.
+pub fn bake_to_dir(
+    input: &Path,
+    target: &Path,
+    settings: &Settings,
+    force: bool,
+    observer: &dyn Observer,
+) -> Result<Report, BakeDirError> {
+    crate::scene::read::check_input(input)?;
+    let staging = crate::outdir::prepare(target, input, force)?;
+    let output = staging.dir();
+    let start = Instant::now();
+    let scene = crate::scene::read::load_counting(input, &settings.input).map_err(|failed| {
+        // A file of lines only fails with "no triangles", and the skipped lines say why.
+        for warning in failed.warnings.lines() {
+            observer.warning(&warning);
+        }
+        BakeDirError::Input(failed.error)
+    })?;
+    let load_s = start.elapsed().as_secs_f64();
+    observer.stage(&format!(
+        "load: {}, {} vertices, {} ({load_s:.2} s)",
+        crate::count(scene.triangles.len() as u64, "triangle", "triangles"),
+        scene.vertices.len(),
+        crate::count(scene.materials.len() as u64, "material", "materials")
+    ));
+    for warning in scene.warnings.lines() {
+        observer.warning(&warning);
+    }
+
+    // The method: atlases of the quantity, for VRML and the unlit glTF.
+    let hdr = settings.output.hdr;
+    let png_compression = settings.output.png_compression;
+    let mut sink = |id: AtlasId, atlas: &BakedAtlas| -> Result<(), BakeError> {
+        let png = output.join(atlas_file("atlas", id, "png"));
+        crate::write::write_png(&png, atlas.display, png_compression)
+            .map_err(|e| write_failure(&png, e))?;
+        if hdr {
+            let exr = output.join(atlas_file("atlas", id, "exr"));
+            crate::raster::write_exr(&exr, atlas.image).map_err(|e| write_failure(&exr, e))?;
+        }
+        Ok(())
+    };
+    let baked = crate::bake(&scene, settings, observer, &mut sink)?;
+    let atlases: Vec<String> = (0..baked.layout.atlases.len())
+        .map(|i| atlas_file("atlas", AtlasId(i as u32), "png"))
+        .collect();
+
+    let start = Instant::now();
+    let mesh = &baked.mesh;
+    crate::write::vrml::write(output, mesh, &atlases)?;
+    let lightmap_report = match settings.output.gltf_mode {
+        GltfMode::Unlit => {
+            let look = Look::Unlit { atlases: &atlases };
+            crate::write::gltf::write(output, mesh, look, settings.output.glb)?;
+            None
+        }
+        GltfMode::Lightmap => Some(lightmap(output, &scene, settings, &baked, observer)?),
+    };
+    let write_s = start.elapsed().as_secs_f64();
+    let gltf = if settings.output.glb {
+        "scene.glb"
+    } else {
+        "scene.gltf, scene.bin"
+    };
+    observer.stage(&format!(
+        "write: {gltf}, scene.wrl with {} ({write_s:.2} s)",
+        crate::count(mesh.triangle_count() as u64, "triangle", "triangles")
+    ));
+
+    let timings = [("load".to_string(), load_s), ("write".to_string(), write_s)]
+        .into_iter()
+        .collect();
+    let mut report = crate::report::build(input, &scene, &baked, &atlases, timings);
+    report.triangles_out = mesh.triangle_count();
+    report.lightmap = lightmap_report;
+    report.files = staging.written()?;
+    report.files.push(crate::outdir::REPORT.to_string());
+    report.files.sort();
+    crate::report::write(output, &report)?;
+    let target = staging.target().to_path_buf();
+    staging.commit()?;
+    observer.stage(&format!(
+        "report: {}",
+        target.join(crate::outdir::REPORT).display()
+    ));
+    Ok(report)
+}
+
+/// The name of atlas `id`: `PREFIX_NN.EXTENSION`.
+fn atlas_file(prefix: &str, id: AtlasId, extension: &str) -> String {
+    format!("{prefix}_{:02}.{extension}", id.0)
+}
+
+/// A writer's error as the bake's: the writer's message already names the path, so only its
+/// cause is kept (else "cannot write X: cannot write X: ...").
+fn write_failure(path: &Path, e: crate::write::WriteError) -> BakeError {
+    match e {
+        crate::write::WriteError::Io { path, source } => BakeError::Write {
+            path,
+            message: source.to_string(),
+        },
+        crate::write::WriteError::Encode(message) => BakeError::Write {
+            path: path.to_path_buf(),
+            message,
+        },
+    }
+}
+
+/// `--gltf-mode lightmap`: a second bake of illuminance alone (no texture detail, so far
+/// smaller atlases), the input's base colour textures exported, and `scene.gltf` with the input
+/// materials on TEXCOORD_0 and the illuminance atlases on TEXCOORD_1 through `MOZ_lightmap`.
+fn lightmap(
+    output: &Path,
+    scene: &crate::Scene,
+    settings: &Settings,
+    main: &crate::Baked,
+    observer: &dyn Observer,
+) -> Result<LightmapReport, BakeDirError> {
+    let mut lm = settings.clone();
+    lm.texture.quantity = Quantity::Illuminance;
+    lm.tonemap = TonemapSettings::default();
+    let png_compression = settings.output.png_compression;
+    let mut sink = |id: AtlasId, atlas: &BakedAtlas| -> Result<(), BakeError> {
+        let png = output.join(atlas_file("lightmap", id, "png"));
+        let lightmap = crate::raster::linear_rgb8(atlas.image, atlas.tonemap.white);
+        crate::write::write_png(&png, &lightmap, png_compression)
+            .map_err(|e| write_failure(&png, e))
+    };
+    observer.stage("lightmap: baking illuminance atlases");
+    let baked = crate::bake(scene, &lm, observer, &mut sink)?;
+    let lightmaps: Vec<String> = (0..baked.layout.atlases.len())
+        .map(|i| atlas_file("lightmap", AtlasId(i as u32), "png"))
+        .collect();
+    // The input's base colour textures, as files beside the scene.
+    let mut textures = Vec::with_capacity(scene.textures.len());
+    for (i, texture) in scene.textures.iter().enumerate() {
+        let name = format!("texture_{i:02}.png");
+        crate::write::write_png(&output.join(&name), &texture.image, png_compression)?;
+        textures.push(name);
+    }
+    let (charts, layout) = (&baked.charts, &baked.layout);
+    let split = crate::output::Split::Material;
+    let mut mesh = crate::output::build(scene, charts, layout, baked.layout_padding, split);
+    let placing = (charts.as_slice(), layout, baked.layout_padding);
+    crate::simplify::simplify(&mut mesh, settings.simplify.max_error_m, Some(placing));
+    let scale = baked.tonemap.white;
+    let intensity = lightmap_intensity(scale, &main.tonemap);
+    let look = Look::Lightmap {
+        scene,
+        textures: &textures,
+        lightmaps: &lightmaps,
+        intensity,
+    };
+    crate::write::gltf::write(output, &mesh, look, settings.output.glb)?;
+    Ok(LightmapReport {
+        files: lightmaps,
+        scale_lux: scale,
+        intensity,
+        triangles: mesh.triangle_count(),
+        atlases: baked
+            .layout
+            .atlases
+            .iter()
+            .map(|a| (a.width, a.height))
+            .collect(),
+    })
+}
+
+/// The `MOZ_lightmap` intensity (README, "Lightmap convention"): viewers show
+/// `texel × intensity × ρ/π`; a texel t means `t × scale` lux, so intensity `scale / L_white`
+/// shows ρE/π relative to the main bake's white luminance (white / π for an illuminance bake).
+fn lightmap_intensity(scale: f32, main: &ToneMap) -> f32 {
+    let white_luminance = match main.quantity {
+        Quantity::Luminance => main.white,
+        Quantity::Illuminance => main.white / std::f32::consts::PI,
+    };
+    scale / white_luminance
+}
