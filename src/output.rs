@@ -11,12 +11,12 @@
 
 use std::collections::HashMap;
 
-use glam::{DVec2, DVec3, Vec2, Vec3};
+use glam::{DQuat, DVec2, DVec3, Vec2, Vec3};
 
 use crate::charts::{self, Chart, ChartId};
 use crate::layout::{Layout, Placed};
 use crate::raster::atlas_uv;
-use crate::scene::{MaterialId, Scene};
+use crate::scene::{Camera, MaterialId, Scene};
 use crate::AtlasId;
 
 /// The writers' input.
@@ -25,6 +25,80 @@ pub struct OutputMesh {
     /// World position of the local origin, metres (as [`Scene::origin`]).
     pub origin: DVec3,
     pub parts: Vec<Part>,
+    /// The viewpoints to write ([`views`]), the default first.
+    pub views: Vec<View>,
+}
+
+/// A viewpoint the writers write (a VRML `Viewpoint`, a glTF camera).
+#[derive(Clone, Debug, PartialEq)]
+pub struct View {
+    pub name: String,
+    /// World position, metres.
+    pub position: DVec3,
+    /// World orientation: the view looks down its −Z with +Y up (as VRML and glTF cameras do).
+    pub rotation: DQuat,
+    /// Vertical field of view, radians.
+    pub yfov: f64,
+}
+
+/// Field of view of the viewpoints lumatlas adds, radians (about 52°).
+const ADDED_YFOV: f64 = 0.9;
+/// Eye height of the inside viewpoint above the floor (the bounds' lowest y), metres.
+const EYE_HEIGHT_M: f64 = 1.6;
+
+/// A view towards `direction` with a level horizon: yaw about +Y, then pitch about the view's
+/// own x, and no roll. (A single rotation from −Z onto the direction rolls the camera: 6° on the
+/// room, which view3dscene showed as written and X_ITE straightened.)
+pub fn level_rotation(direction: DVec3) -> DQuat {
+    let yaw = (-direction.x).atan2(-direction.z);
+    let pitch = direction.y.atan2(direction.x.hypot(direction.z));
+    DQuat::from_rotation_y(yaw) * DQuat::from_rotation_x(pitch)
+}
+
+/// The viewpoints of a mesh: the input's cameras (the first is the default), then one inside at
+/// eye height near one end of the longest horizontal axis looking along it, then an overview
+/// from outside the bounds' front-upper corner. None for an empty mesh.
+pub fn views(cameras: &[Camera], origin: DVec3, parts: &[Part]) -> Vec<View> {
+    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for p in parts.iter().flat_map(|p| &p.positions) {
+        lo = lo.min(*p);
+        hi = hi.max(*p);
+    }
+    if !lo.is_finite() {
+        return Vec::new();
+    }
+    let (lo, hi) = (lo.as_dvec3() + origin, hi.as_dvec3() + origin);
+    let mut views: Vec<View> = cameras
+        .iter()
+        .enumerate()
+        .map(|(i, c)| View {
+            name: c.name.clone().unwrap_or_else(|| format!("camera {i}")),
+            position: c.position,
+            rotation: c.rotation,
+            yfov: c.yfov,
+        })
+        .collect();
+    let (centre, size) = ((lo + hi) * 0.5, hi - lo);
+    // Inside: a tenth of the way along the longer horizontal side, at eye height (or 60 % of a
+    // lower scene's height), looking towards the far end.
+    let along = if size.x >= size.z { DVec3::X } else { DVec3::Z };
+    let mut eye = centre - along * (0.4 * size.dot(along));
+    eye.y = lo.y + EYE_HEIGHT_M.min(0.6 * size.y);
+    views.push(View {
+        name: "inside".to_string(),
+        position: eye,
+        rotation: level_rotation(along),
+        yfov: ADDED_YFOV,
+    });
+    let radius = (size.length() * 0.5).max(1e-3);
+    let eye = centre + DVec3::new(0.6, 0.5, 1.0).normalize() * radius * 2.2;
+    views.push(View {
+        name: "overview".to_string(),
+        position: eye,
+        rotation: level_rotation(centre - eye),
+        yfov: ADDED_YFOV,
+    });
+    views
 }
 
 /// Triangles sharing one atlas and one double-sidedness.
@@ -115,6 +189,7 @@ pub fn build(
     }
     OutputMesh {
         origin: scene.origin,
+        views: views(&scene.cameras, scene.origin, &parts),
         parts,
     }
 }

@@ -209,6 +209,7 @@ mod tests {
         OutputMesh {
             origin: DVec3::ZERO,
             parts: vec![grid(0.0, 0), grid(1.0, 1)],
+            views: Vec::new(),
         }
     }
 

@@ -238,6 +238,51 @@ fn bake_prints_its_stages_and_writes_the_report() {
             "--hdr writes {file} as EXR too"
         );
     }
+    // The input's camera is the default view of both outputs, then one inside and an overview.
+    let input = gltf::Gltf::open(repo("samples/room.glb")).unwrap();
+    let node = input.nodes().find(|n| n.camera().is_some()).unwrap();
+    let (t, r, _) = node.transform().decomposed();
+    let wrl = std::fs::read_to_string(dir.join("scene.wrl")).unwrap();
+    let viewpoints: Vec<&str> = wrl.lines().filter(|l| l.starts_with("Viewpoint")).collect();
+    assert_eq!(viewpoints.len(), 3, "{wrl}");
+    let position = format!("position {:.4} {:.4} {:.4} ", t[0], t[1], t[2]);
+    assert!(
+        viewpoints[0].contains(&position),
+        "{position} in {}",
+        viewpoints[0]
+    );
+    assert!(viewpoints[1].contains("description \"inside\""));
+    let scene = read_json(&dir.join("scene.gltf"));
+    let cameras: Vec<&str> = scene["cameras"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(cameras, ["Camera", "inside", "overview"]);
+    let first = scene["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|n| n["camera"] == 0)
+        .unwrap();
+    for k in 0..4 {
+        let q = first["rotation"][k].as_f64().unwrap();
+        assert!((q - r[k] as f64).abs() < 1e-6, "{first} against {r:?}");
+    }
+    // Our own views keep the horizon level: their x axis stays horizontal (no roll).
+    for node in scene["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|n| n["camera"].as_u64() > Some(0))
+    {
+        let q: Vec<f64> = (0..4)
+            .map(|k| node["rotation"][k].as_f64().unwrap())
+            .collect();
+        let x = glam::DQuat::from_xyzw(q[0], q[1], q[2], q[3]) * glam::DVec3::X;
+        assert!(x.y.abs() < 1e-6, "{node} rolls: x axis {x}");
+    }
     let buckets: u64 = report["chart_sizes"]
         .as_array()
         .unwrap()

@@ -34,28 +34,30 @@ fn golden(name: &str, actual: &str) {
 }
 
 fn quad() -> OutputMesh {
+    let parts = vec![Part {
+        atlas: AtlasId(0),
+        double_sided: false,
+        material: None,
+        source_uvs: Vec::new(),
+        positions: vec![
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, -1.0),
+            Vec3::new(0.0, 0.0, -1.0),
+        ],
+        uvs: vec![
+            Vec2::new(0.0625, 0.9375),
+            Vec2::new(0.9375, 0.9375),
+            Vec2::new(0.9375, 0.0625),
+            Vec2::new(0.0625, 0.0625),
+        ],
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        triangle_charts: vec![ChartId(0); 2],
+    }];
     OutputMesh {
         origin: DVec3::ZERO,
-        parts: vec![Part {
-            atlas: AtlasId(0),
-            double_sided: false,
-            material: None,
-            source_uvs: Vec::new(),
-            positions: vec![
-                Vec3::new(0.0, 0.0, 0.0),
-                Vec3::new(1.0, 0.0, 0.0),
-                Vec3::new(1.0, 0.0, -1.0),
-                Vec3::new(0.0, 0.0, -1.0),
-            ],
-            uvs: vec![
-                Vec2::new(0.0625, 0.9375),
-                Vec2::new(0.9375, 0.9375),
-                Vec2::new(0.9375, 0.0625),
-                Vec2::new(0.0625, 0.0625),
-            ],
-            triangles: vec![[0, 1, 2], [0, 2, 3]],
-            triangle_charts: vec![ChartId(0); 2],
-        }],
+        views: lumatlas::output::views(&[], DVec3::ZERO, &parts),
+        parts,
     }
 }
 
@@ -78,9 +80,19 @@ fn two_charts() -> OutputMesh {
         triangles: vec![[0, 1, 2]],
         triangle_charts: vec![ChartId(x as u32)],
     };
+    // Far from the world origin, with an input camera whose name needs escaping in VRML.
+    let origin = DVec3::new(512345.125, 37.5, 6123456.25);
+    let parts = vec![triangle(0.0), triangle(1.0)];
+    let camera = lumatlas::scene::Camera {
+        name: Some("front \"A\\B\"".to_string()),
+        position: origin + DVec3::new(0.75, 0.25, 2.0),
+        rotation: glam::DQuat::IDENTITY,
+        yfov: 0.8,
+    };
     OutputMesh {
-        origin: DVec3::new(512345.125, 37.5, 6123456.25),
-        parts: vec![triangle(0.0), triangle(1.0)],
+        origin,
+        views: lumatlas::output::views(&[camera], origin, &parts),
+        parts,
     }
 }
 
@@ -128,6 +140,19 @@ fn vrml_two_charts_on_two_atlases() {
     assert!(text.contains("translation 512345.1250 37.5000 6123456.2500"));
     assert!(text.contains("url \"atlas_01.png\""));
     assert!(text.contains("solid FALSE"));
+    // The input's camera comes first (the default), its name escaped; then inside and overview.
+    let viewpoints: Vec<&str> = text
+        .lines()
+        .filter(|l| l.starts_with("Viewpoint"))
+        .collect();
+    assert_eq!(viewpoints.len(), 3, "{text}");
+    assert!(
+        viewpoints[0].contains("position 512345.8750 37.7500 6123458.2500")
+            && viewpoints[0].contains("description \"front \\\"A\\\\B\\\"\""),
+        "{}",
+        viewpoints[0]
+    );
+    assert!(viewpoints[1].contains("\"inside\"") && viewpoints[2].contains("\"overview\""));
     golden("two_charts.wrl", &text);
 }
 
@@ -141,6 +166,23 @@ fn gltf_two_charts_on_two_atlases() {
     let text = gltf(&two_charts(), "two");
     // The origin keeps its f64 digits (f32 would round 6123456.25 to 6123456).
     assert!(text.contains("6123456.25"), "{text}");
+    // Cameras in the same order, each on a node of the scene, positions in f64 too.
+    let document = text.split("\n// scene.bin").next().unwrap();
+    let json: serde_json::Value = serde_json::from_str(document).unwrap();
+    let names: Vec<&str> = json["cameras"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["front \"A\\B\"", "inside", "overview"]);
+    let first = json["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|n| n["camera"] == 0)
+        .unwrap();
+    assert_eq!(first["translation"][2], 6123458.25);
     golden("two_charts.gltf", &text);
 }
 

@@ -48,9 +48,24 @@ pub struct Scene {
     pub triangles: Vec<Triangle>,
     pub materials: Vec<Material>,
     pub textures: Vec<Texture>,
+    /// The cameras of the loaded glTF scene, in node order (the first is the file's default view).
+    pub cameras: Vec<Camera>,
     /// What the file held, for `inspect` and the report.
     pub source: SourceSummary,
     pub warnings: Warnings,
+}
+
+/// A glTF perspective camera placed by its node: it looks down its local −Z with +Y up.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Camera {
+    /// The camera's or else its node's name.
+    pub name: Option<String>,
+    /// World position, metres.
+    pub position: DVec3,
+    /// World orientation (the node's scale left out).
+    pub rotation: glam::DQuat,
+    /// Vertical field of view, radians.
+    pub yfov: f64,
 }
 
 /// Per-vertex attributes (structure of arrays: stages read one attribute at a time).
@@ -340,6 +355,7 @@ impl Scene {
                 .collect(),
             materials: vec![Material::gltf_default()],
             textures: Vec::new(),
+            cameras: Vec::new(),
             source: SourceSummary::default(),
             warnings: Warnings::default(),
         }

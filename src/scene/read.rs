@@ -12,8 +12,8 @@ use gltf::mesh::Mode;
 use rayon::prelude::*;
 
 use super::{
-    uri, Bounds, IlluminanceType, Material, MaterialId, Scene, SourceSummary, Texture, TextureId,
-    TextureRef, Triangle, Vertices, Warnings, Wrap,
+    uri, Bounds, Camera, IlluminanceType, Material, MaterialId, Scene, SourceSummary, Texture,
+    TextureId, TextureRef, Triangle, Vertices, Warnings, Wrap,
 };
 use crate::error::{LoadError, MeshName, PrimitiveProblem};
 
@@ -160,7 +160,7 @@ fn load_into(
 
     // Step 2 - flatten the node hierarchy into (mesh, world matrix) placements, and check the
     // triangles they make against the limit before any geometry is read.
-    let placements = placements(path, &document, &transforms)?;
+    let (placements, cameras) = placements(path, &document, &transforms)?;
     let declared = |per_primitive: fn(&gltf::Primitive) -> u64| {
         placements
             .iter()
@@ -287,6 +287,7 @@ fn load_into(
         triangles,
         materials: scene_materials,
         textures,
+        cameras,
         source,
         warnings,
     })
@@ -547,12 +548,13 @@ fn load_buffers(
 }
 
 /// Every (mesh, world matrix) placement of the scene to load: the default scene, else the first,
-/// else (a file without scenes) every root node.
+/// else (a file without scenes) every root node; and the perspective cameras its nodes place.
+#[allow(clippy::type_complexity)]
 fn placements<'a>(
     path: &Path,
     document: &'a gltf::Document,
     transforms: &[DMat4],
-) -> Result<Vec<(gltf::Mesh<'a>, DMat4)>, LoadError> {
+) -> Result<(Vec<(gltf::Mesh<'a>, DMat4)>, Vec<Camera>), LoadError> {
     let roots: Vec<gltf::Node> = match document.default_scene().or(document.scenes().next()) {
         Some(scene) => scene.nodes().collect(),
         None => {
@@ -564,6 +566,7 @@ fn placements<'a>(
         }
     };
     let mut out = Vec::new();
+    let mut cameras = Vec::new();
     // Depth first in file order: a stack pops last-first, so nodes go on it reversed.
     let mut stack: Vec<(gltf::Node, DMat4, usize)> = roots
         .into_iter()
@@ -582,12 +585,36 @@ fn placements<'a>(
         if let Some(mesh) = node.mesh() {
             out.push((mesh, world));
         }
+        if let Some(camera) = node.camera().and_then(|c| placed_camera(&c, &node, world)) {
+            cameras.push(camera);
+        }
         let children: Vec<gltf::Node> = node.children().collect();
         for child in children.into_iter().rev() {
             stack.push((child, world, depth + 1));
         }
     }
-    Ok(out)
+    Ok((out, cameras))
+}
+
+/// A perspective camera at its node's world placement; none for an orthographic camera, or a
+/// placement that is not finite or not invertible (nothing to look through).
+fn placed_camera(camera: &gltf::Camera, node: &gltf::Node, world: DMat4) -> Option<Camera> {
+    let gltf::camera::Projection::Perspective(perspective) = camera.projection() else {
+        return None;
+    };
+    let (scale, rotation, position) = world.to_scale_rotation_translation();
+    let yfov = perspective.yfov() as f64;
+    let usable = position.is_finite()
+        && rotation.is_finite()
+        && scale.min_element().abs() > 0.0
+        && yfov > 0.0
+        && yfov < std::f64::consts::PI;
+    usable.then(|| Camera {
+        name: camera.name().or(node.name()).map(str::to_string),
+        position,
+        rotation: rotation.normalize(),
+        yfov,
+    })
 }
 
 /// A primitive as read from its accessors, in mesh space, before placement.

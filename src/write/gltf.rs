@@ -7,6 +7,8 @@
 //! clamp-to-edge. Every glTF viewer then shows the baked result as it is. Positions are local;
 //! each node's translation restores the scene's origin, written with full `f64` precision (the
 //! `gltf-json` node type holds `f32`, so the number is patched into the JSON after serialising).
+//! The mesh's views ([`OutputMesh::views`]) follow as perspective cameras on nodes of their own,
+//! their positions patched the same way.
 
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -36,15 +38,23 @@ pub enum Look<'a> {
     },
 }
 
+/// Near plane of the cameras written, metres: 1 cm sees a wall from a step away without
+/// clipping it, and keeps depth precision over a building.
+const CAMERA_ZNEAR_M: f32 = 0.01;
+
 /// Writes `scene.gltf` and `scene.bin` into `dir`, or `scene.glb` when `glb` is set (its
 /// images stay external files).
 pub fn write(dir: &Path, mesh: &OutputMesh, look: Look, glb: bool) -> Result<(), WriteError> {
     let (root, bin) = document(mesh, look, (!glb).then_some("scene.bin"));
     let mut value = serde_json::to_value(&root).map_err(|e| WriteError::Encode(e.to_string()))?;
-    // Full-precision origin (see the module documentation).
+    // Full-precision origin and camera positions (see the module documentation).
     if let Some(nodes) = value.get_mut("nodes").and_then(|n| n.as_array_mut()) {
         for node in nodes {
-            node["translation"] = serde_json::json!(mesh.origin.to_array());
+            let at = match node.get("camera").and_then(|c| c.as_u64()) {
+                Some(camera) => mesh.views[camera as usize].position,
+                None => mesh.origin,
+            };
+            node["translation"] = serde_json::json!(at.to_array());
         }
     }
     let encode = |e: serde_json::Error| WriteError::Encode(e.to_string());
@@ -283,6 +293,33 @@ pub fn document(mesh: &OutputMesh, look: Look, bin_uri: Option<&str>) -> (json::
         }));
     }
     root.buffers[buffer.value()].byte_length = USize64(bin.len() as u64);
+    // The views as cameras (viewers take the first as the default), each on a node of its own;
+    // their positions are rewritten in f64 like the meshes' translation.
+    for view in &mesh.views {
+        let camera = root.push(json::Camera {
+            name: Some(view.name.clone()),
+            orthographic: None,
+            perspective: Some(json::camera::Perspective {
+                aspect_ratio: None,
+                yfov: view.yfov as f32,
+                zfar: None,
+                znear: CAMERA_ZNEAR_M,
+                extensions: None,
+                extras: Default::default(),
+            }),
+            type_: Valid(json::camera::Type::Perspective),
+            extensions: None,
+            extras: Default::default(),
+        });
+        let q = view.rotation.normalize().as_quat();
+        nodes.push(root.push(json::Node {
+            camera: Some(camera),
+            name: Some(view.name.clone()),
+            rotation: Some(json::scene::UnitQuaternion([q.x, q.y, q.z, q.w])),
+            translation: Some(view.position.as_vec3().to_array()),
+            ..Default::default()
+        }));
+    }
     let scene = root.push(json::Scene {
         nodes,
         name: None,

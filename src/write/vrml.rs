@@ -7,12 +7,11 @@
 //! indices, −1 after each triangle), `solid` TRUE unless double-sided, `ccw TRUE`. The scene sits
 //! in a `Transform` whose translation restores the origin, so local coordinates stay small; they
 //! are written with [`DECIMALS`] decimals (0.1 mm), texture coordinates with [`UV_DECIMALS`].
-//! `NavigationInfo { headlight FALSE }` and a `Viewpoint` framing the scene's bounds.
+//! `NavigationInfo { headlight FALSE }` and a `Viewpoint` per view ([`OutputMesh::views`]: the
+//! input's cameras, one inside, an overview), the default first.
 
 use std::io::Write;
 use std::path::Path;
-
-use glam::Vec3;
 
 use crate::output::OutputMesh;
 use crate::write::{atomic_write, WriteError};
@@ -35,7 +34,7 @@ pub fn write_to(w: &mut impl Write, mesh: &OutputMesh, images: &[String]) -> std
         w,
         "NavigationInfo {{ headlight FALSE type [ \"EXAMINE\" \"ANY\" ] }}"
     )?;
-    write_viewpoint(w, mesh)?;
+    write_viewpoints(w, mesh)?;
     let o = mesh.origin;
     writeln!(w, "Transform {{")?;
     writeln!(w, "  translation {:.4} {:.4} {:.4}", o.x, o.y, o.z)?;
@@ -84,32 +83,34 @@ pub fn write_to(w: &mut impl Write, mesh: &OutputMesh, images: &[String]) -> std
     writeln!(w, "}}")
 }
 
-/// A viewpoint outside the bounds' front-upper corner, looking at their centre (VRML cameras
-/// look down −Z: the orientation rotates −Z onto the view direction).
-fn write_viewpoint(w: &mut impl Write, mesh: &OutputMesh) -> std::io::Result<()> {
-    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-    for p in mesh.parts.iter().flat_map(|p| &p.positions) {
-        lo = lo.min(*p);
-        hi = hi.max(*p);
+/// A `Viewpoint` per view, the default first (VRML cameras look down −Z with +Y up, as the
+/// view's rotation does; `fieldOfView` is the smaller angle, the vertical one on a wide window).
+fn write_viewpoints(w: &mut impl Write, mesh: &OutputMesh) -> std::io::Result<()> {
+    for view in &mesh.views {
+        let (axis, angle) = view.rotation.to_axis_angle();
+        let axis = if angle.abs() > 1e-12 && axis.is_finite() {
+            axis
+        } else {
+            glam::DVec3::Y
+        };
+        let p = view.position;
+        writeln!(
+            w,
+            "Viewpoint {{ position {:.4} {:.4} {:.4} orientation {:.6} {:.6} {:.6} {:.6} fieldOfView {:.4} description \"{}\" }}",
+            p.x, p.y, p.z, axis.x, axis.y, axis.z, angle, view.yfov, sf_string(&view.name)
+        )?;
     }
-    if !lo.is_finite() {
-        return Ok(());
-    }
-    let centre = (lo + hi) * 0.5;
-    let radius = ((hi - lo).length() * 0.5).max(1e-3);
-    let eye = centre + Vec3::new(0.6, 0.5, 1.0).normalize() * radius * 2.2;
-    let dir = (centre - eye).normalize();
-    let axis = Vec3::NEG_Z.cross(dir);
-    let angle = Vec3::NEG_Z.dot(dir).clamp(-1.0, 1.0).acos();
-    let axis = if axis.length() > 1e-6 {
-        axis.normalize()
-    } else {
-        Vec3::Y
-    };
-    let world = eye.as_dvec3() + mesh.origin;
-    writeln!(
-        w,
-        "Viewpoint {{ position {:.4} {:.4} {:.4} orientation {:.6} {:.6} {:.6} {:.6} fieldOfView 0.9 description \"overview\" }}",
-        world.x, world.y, world.z, axis.x, axis.y, axis.z, angle
-    )
+    Ok(())
+}
+
+/// Text inside a VRML SFString: quotes and backslashes escaped, line breaks as spaces.
+fn sf_string(text: &str) -> String {
+    text.chars()
+        .flat_map(|c| match c {
+            '"' => vec!['\\', '"'],
+            '\\' => vec!['\\', '\\'],
+            c if c.is_control() => vec![' '],
+            c => vec![c],
+        })
+        .collect()
 }
