@@ -525,7 +525,8 @@ fn bake(
 
 /// Below this PSNR a bake is poor: errors of several levels are common and visible.
 const POOR_PSNR_DB: f64 = 30.0;
-/// Texels coarser than this (an atlas's mean) blur every shadow edge a room has.
+/// Texels coarser than this in every atlas (each atlas's mean) blur every shadow edge a room
+/// has.
 const POOR_TEXEL_M: f64 = 0.1;
 
 /// Warnings for a bake that succeeded but shows badly.
@@ -538,20 +539,23 @@ fn poor_bake(report: &lumatlas::report::Report) -> Vec<String> {
             report.error.psnr
         ));
     }
-    if let Some(coarse) = report
+    // Every atlas coarse: the error allocation leaves smooth surfaces coarse on purpose (the
+    // gallery's first atlas averages 22 cm at 49 dB), so one coarse atlas says nothing.
+    if let Some(finest) = report
         .atlases
         .iter()
+        .min_by(|a, b| a.texel_size_m.total_cmp(&b.texel_size_m))
         .filter(|a| a.texel_size_m > POOR_TEXEL_M)
-        .max_by(|a, b| a.texel_size_m.total_cmp(&b.texel_size_m))
     {
-        let size = match coarse.texel_size_m {
+        let size = match finest.texel_size_m {
             m if m >= 1.0 => format!("{m:.1} m"),
             m => format!("{:.0} cm", 100.0 * m),
         };
         warnings.push(format!(
-            "poor bake: {} has texels of {size} on average, coarser than {:.0} cm",
-            coarse.file,
-            100.0 * POOR_TEXEL_M
+            "poor bake: the texels of every atlas average coarser than {:.0} cm (the finest, {}, \
+             {size})",
+            100.0 * POOR_TEXEL_M,
+            finest.file
         ));
     }
     warnings

@@ -548,7 +548,19 @@ fn a_bake_says_one_line_quietly_nothing_and_warns_when_poor() {
         stderr.contains("lumatlas: warning: poor bake: PSNR"),
         "{stderr}"
     );
-    assert!(stderr.contains("coarser than 10 cm"), "{stderr}");
+    // 20 cm texels and no texture to refine for: 32.8 dB, but every atlas is coarse.
+    let out = bake_room(
+        "coarse",
+        &["--texel", "0.2", "--quantity", "illuminance"],
+        &[],
+    );
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert!(out.status.success(), "{stderr}");
+    assert!(!stderr.contains("poor bake: PSNR"), "{stderr}");
+    assert!(
+        stderr.contains("every atlas average coarser than 10 cm"),
+        "{stderr}"
+    );
     let out = bake_room("poor-quiet", &["--texel", "100", "-q"], &[]);
     assert!(out.stderr.is_empty() && out.stdout.is_empty());
     // -v: a line per stage, none of them reads like an error.
