@@ -68,7 +68,13 @@ pub fn bake_to_dir(
     // The method: atlases of the quantity, for VRML and the unlit glTF.
     let hdr = settings.output.hdr;
     let png_compression = settings.output.png_compression;
+    let html = !settings.output.no_html;
+    // report.html's thumbnails, made while each atlas is in memory (512² RGB each).
+    let mut thumbnails = Vec::new();
     let mut sink = |id: AtlasId, atlas: &BakedAtlas| -> Result<(), BakeError> {
+        if html {
+            thumbnails.push(crate::write::html::thumbnail(atlas.display));
+        }
         let png = output.join(atlas_file("atlas", id, "png"));
         crate::write::write_png(&png, atlas.display, png_compression)
             .map_err(|e| write_failure(&png, e))?;
@@ -111,6 +117,16 @@ pub fn bake_to_dir(
     let mut report = crate::report::build(input, &scene, &baked, &atlases, timings);
     report.triangles_out = mesh.triangle_count();
     report.lightmap = lightmap_report;
+    // report.html and its pictures before report.json, whose file list records them.
+    if html {
+        let padding = baked.layout_padding;
+        for (i, mut thumbnail) in thumbnails.into_iter().enumerate() {
+            crate::write::html::outline_charts(&mut thumbnail, &baked.layout, i, padding);
+            let heat = report.error.heat_maps.get(i);
+            crate::write::html::write_pictures(output, i, &thumbnail, heat, png_compression)?;
+        }
+        crate::write::html::write(output, &report)?;
+    }
     report.files = staging.written()?;
     report.files.push(crate::outdir::REPORT.to_string());
     report.files.sort();

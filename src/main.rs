@@ -98,6 +98,9 @@ struct BakeArgs {
     /// Write scene.glb instead of scene.gltf + scene.bin.
     #[arg(long)]
     glb: bool,
+    /// Leave out report.html and its pictures (report_atlas_NN.png, report_error_NN.png).
+    #[arg(long)]
+    no_html: bool,
     /// glTF materials: unlit (the baked atlas shows as is) or lightmap (the input's materials
     /// and textures, times an illuminance atlas through MOZ_lightmap).
     #[arg(long, value_enum, default_value_t = GltfMode::Unlit)]
@@ -210,6 +213,7 @@ impl BakeArgs {
                 glb: self.glb,
                 gltf_mode: self.gltf_mode,
                 png_compression: self.png_compression,
+                no_html: self.no_html,
             },
         })
     }
@@ -570,10 +574,19 @@ fn summary(target: &Path, report: &lumatlas::report::Report, gltf: &str, seconds
         .collect();
     let atlases = report.atlases.len();
     format!(
-        "{}: {atlases} {} ({}), scene.wrl, {gltf}, report.json; PSNR {:.1} dB ({seconds:.1} s)",
+        "{}: {atlases} {} ({}), scene.wrl, {gltf}, report.json{}; PSNR {:.1} dB ({seconds:.1} s)",
         target.display(),
         if atlases == 1 { "atlas" } else { "atlases" },
         sizes.into_iter().collect::<Vec<_>>().join(", "),
+        if report
+            .files
+            .iter()
+            .any(|f| f == lumatlas::write::html::REPORT_HTML)
+        {
+            ", report.html"
+        } else {
+            ""
+        },
         report.error.psnr
     )
 }

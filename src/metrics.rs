@@ -515,6 +515,39 @@ fn lookup(display: &image::RgbImage, uv: Vec2) -> Vec3 {
     top.lerp(bottom, fy)
 }
 
+/// Cells along an atlas's longer side in its error heat map.
+pub const HEAT_CELLS: u32 = 128;
+
+/// Where an atlas's displayed error is: per cell of a grid over it (row 0 at the top, as the
+/// atlas), the largest channel error of the probes in the cell, display levels.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HeatMap {
+    pub width: u32,
+    pub height: u32,
+    /// `None` where no probe fell.
+    pub levels: Vec<Option<f32>>,
+}
+
+impl HeatMap {
+    fn new(atlas_width: u32, atlas_height: u32) -> HeatMap {
+        let longer = atlas_width.max(atlas_height).max(1);
+        let cells = |side: u32| ((side as u64 * HEAT_CELLS as u64).div_ceil(longer as u64)).max(1);
+        let (width, height) = (cells(atlas_width) as u32, cells(atlas_height) as u32);
+        HeatMap {
+            width,
+            height,
+            levels: vec![None; (width * height) as usize],
+        }
+    }
+
+    fn add(&mut self, uv: Vec2, levels: f32) {
+        let x = ((uv.x * self.width as f32) as i64).clamp(0, self.width as i64 - 1) as usize;
+        let y = ((uv.y * self.height as f32) as i64).clamp(0, self.height as i64 - 1) as usize;
+        let cell = &mut self.levels[y * self.width as usize + x];
+        *cell = Some(cell.map_or(levels, |l| l.max(levels)));
+    }
+}
+
 /// Collects errors atlas by atlas.
 pub struct ErrorMeter {
     /// Probes by chart, until their atlas is measured.
@@ -530,6 +563,8 @@ pub struct ErrorMeter {
     /// The probes' mean and largest distance to their reference points, metres.
     distance_mean_m: f64,
     distance_max_m: f64,
+    /// Per atlas measured, its heat map.
+    heat: Vec<HeatMap>,
 }
 
 impl ErrorMeter {
@@ -556,6 +591,7 @@ impl ErrorMeter {
             worst_channel: Vec::with_capacity(points),
             relative: (0.0, 0),
             per_chart: vec![(0.0, 0); charts.len()],
+            heat: Vec::new(),
         }
     }
 
@@ -588,6 +624,16 @@ impl ErrorMeter {
                 (c.chart, squares, worst, relative)
             })
             .collect();
+        if self.heat.len() <= atlas as usize {
+            self.heat.resize(atlas as usize + 1, HeatMap::new(1, 1));
+        }
+        let mut heat = HeatMap::new(display.width(), display.height());
+        for (c, (_, _, worst, _)) in now.iter().zip(&measured) {
+            for (probe, &levels) in c.probes.iter().zip(worst) {
+                heat.add(probe.uv, levels);
+            }
+        }
+        self.heat[atlas as usize] = heat;
         for (chart, squares, worst, relative) in measured {
             self.squares += squares;
             self.per_chart[chart as usize] = (squares, worst.len());
@@ -665,6 +711,7 @@ impl ErrorMeter {
             surface_distance_mean_m: self.distance_mean_m,
             surface_distance_max_m: self.distance_max_m,
             worst_charts,
+            heat_maps: self.heat,
         }
     }
 }
@@ -703,6 +750,9 @@ pub struct ErrorReport {
     /// The largest such distance, metres.
     pub surface_distance_max_m: f64,
     pub worst_charts: Vec<WorstChart>,
+    /// Per atlas, where its error is (for report.html; not in report.json).
+    #[serde(skip)]
+    pub heat_maps: Vec<HeatMap>,
 }
 
 impl ErrorReport {

@@ -232,7 +232,14 @@ fn recorded_files(dir: &Path) -> Option<BTreeSet<String>> {
 
 /// Whether `name` is one lumatlas writes (for `--force` on a folder without a recorded list).
 fn is_output_name(name: &str) -> bool {
-    const FIXED: [&str; 5] = [REPORT, "scene.wrl", "scene.gltf", "scene.bin", "scene.glb"];
+    const FIXED: [&str; 6] = [
+        REPORT,
+        crate::write::html::REPORT_HTML,
+        "scene.wrl",
+        "scene.gltf",
+        "scene.bin",
+        "scene.glb",
+    ];
     if FIXED.contains(&name)
         || (name.ends_with(".partial") && is_output_name(&name[..name.len() - 8]))
     {
@@ -247,6 +254,8 @@ fn is_output_name(name: &str) -> bool {
         || numbered("atlas_", ".exr")
         || numbered("lightmap_", ".png")
         || numbered("texture_", ".png")
+        || numbered("report_atlas_", ".png")
+        || numbered("report_error_", ".png")
 }
 
 /// Removes staging folders of runs that no longer exist (a SIGKILL leaves one behind).
@@ -401,6 +410,9 @@ mod tests {
             "atlas_12.exr",
             "lightmap_03.png",
             "texture_00.png",
+            "report.html",
+            "report_atlas_01.png",
+            "report_error_12.png",
         ] {
             assert!(is_output_name(name), "{name}");
         }

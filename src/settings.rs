@@ -126,6 +126,8 @@ pub struct OutputSettings {
     pub gltf_mode: GltfMode,
     /// Of the atlases, the lightmap atlases and the exported textures. Default: fast.
     pub png_compression: PngCompression,
+    /// Leave out `report.html` and its pictures. Default: false (they are written).
+    pub no_html: bool,
 }
 
 /// Default of [`SimplifySettings::max_error_m`] (`--simplify-error`), metres.

@@ -637,3 +637,47 @@ fn sample_writes_gltf_and_bin_when_asked_and_checks_its_output_first() {
         start.elapsed()
     );
 }
+
+#[test]
+fn a_bake_writes_report_html_with_its_pictures_unless_asked_not_to() {
+    let (dir, report) = bake_ok("room", "html", &[]);
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    let psnr = format!("{:.1} dB", report["error"]["psnr"].as_f64().unwrap());
+    assert!(html.contains(&psnr), "{psnr} not in report.html");
+    let atlases = report["atlases"].as_array().unwrap();
+    // Every picture it shows is there and listed in report.json, one pair per atlas: the
+    // thumbnail (at most 512 px) and the heat map (128 cells along the longer side).
+    let shown: Vec<&str> = html
+        .split("src=\"")
+        .skip(1)
+        .map(|s| s.split('"').next().unwrap())
+        .collect();
+    assert_eq!(shown.len(), 2 * atlases.len(), "{shown:?}");
+    let files: Vec<&str> = report["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f.as_str().unwrap())
+        .collect();
+    for (i, a) in atlases.iter().enumerate() {
+        let thumbnail = format!("report_atlas_{i:02}.png");
+        let heat = format!("report_error_{i:02}.png");
+        assert!(shown.contains(&thumbnail.as_str()) && shown.contains(&heat.as_str()));
+        assert!(files.contains(&thumbnail.as_str()) && files.contains(&heat.as_str()));
+        let t = image::open(dir.join(&thumbnail)).unwrap();
+        let longer = a["width"]
+            .as_u64()
+            .unwrap()
+            .max(a["height"].as_u64().unwrap());
+        assert_eq!(t.width().max(t.height()) as u64, longer.min(512));
+        let h = image::open(dir.join(&heat)).unwrap();
+        assert_eq!(h.width().max(h.height()), 128);
+    }
+    assert!(files.contains(&"report.html"));
+    let (dir, report) = bake_ok("room", "no-html", &["--no-html"]);
+    assert!(!dir.join("report.html").exists());
+    let files = report["files"].as_array().unwrap();
+    assert!(files
+        .iter()
+        .all(|f| !f.as_str().unwrap().starts_with("report_")));
+}

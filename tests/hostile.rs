@@ -285,6 +285,7 @@ fn assert_finite_outputs(out: &Path, outcome: &Outcome) {
             }
             "bin" => {}
             "wrl" => assert_finite_text(name, &std::fs::read_to_string(&path).unwrap()),
+            "html" => assert_finite_html(name, &std::fs::read_to_string(&path).unwrap()),
             "json" if name == "report.json" => {
                 let text = std::fs::read_to_string(&path).unwrap();
                 assert_finite_text(name, &text);
@@ -345,6 +346,11 @@ fn assert_finite_accessors(
 
 /// Text (VRML, JSON): every number finite, and no NaN or infinity spelled out as a value (Rust
 /// prints them "NaN", "inf", "-inf"; JavaScript "Infinity").
+/// [`assert_finite_text`] on HTML: numbers sit between tags, so tags and brackets separate too.
+fn assert_finite_html(name: &str, text: &str) {
+    assert_finite_text(name, &text.replace(['<', '>', '(', ')'], " "));
+}
+
 fn assert_finite_text(name: &str, text: &str) {
     let separators = |c: char| c.is_whitespace() || ",[]{}:\"".contains(c);
     for token in text.split(separators) {
@@ -854,6 +860,15 @@ fn the_finite_scan_finds_what_it_looks_for() {
     assert!(fails(&|| assert_finite_text("t", "position -inf 0 0")));
     assert!(fails(&|| assert_finite_text("t", "{\"a\": 1e999}")));
     assert!(!fails(&|| assert_finite_text("t", "point [ 1 -2.5 3e7 ]")));
+    assert!(fails(&|| assert_finite_html("h", "<td>NaN dB</td>")));
+    assert!(fails(&|| assert_finite_html(
+        "h",
+        "<td class=\"n\">inf</td>"
+    )));
+    assert!(!fails(&|| assert_finite_html(
+        "h",
+        "<td>57.5 dB (4.3 s)</td>"
+    )));
     assert!(fails(&|| assert_finite_json(
         "j",
         "",

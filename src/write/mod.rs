@@ -2,6 +2,7 @@
 //! viewer needs and nothing else, into a temporary name renamed when complete.
 
 pub mod gltf;
+pub mod html;
 pub mod vrml;
 
 use std::io::{BufWriter, Write};
