@@ -125,6 +125,12 @@ pub fn bake_to_dir(
             let heat = report.error.heat_maps.get(i);
             crate::write::html::write_pictures(output, i, &thumbnail, heat, png_compression)?;
         }
+        for (k, worst) in report.error.worst_charts.iter().enumerate() {
+            if let Some(picture) = worst_chart(output, &scene, &baked, worst.chart, settings)? {
+                let name = crate::write::html::worst_picture(k);
+                crate::write::write_png(&output.join(name), &picture, png_compression)?;
+            }
+        }
         crate::write::html::write(output, &report)?;
     }
     report.files = staging.written()?;
@@ -138,6 +144,75 @@ pub fn bake_to_dir(
         target.join(crate::outdir::REPORT).display()
     ));
     Ok(report)
+}
+
+/// A worst chart for report.html: its texels as written (cropped from its atlas, in the chart's
+/// own orientation) beside the exact reference at the same texels (the box mean of the stage's
+/// jittered samples, tone-mapped alike); grey where no sample hits the chart. None for a chart
+/// no atlas holds.
+fn worst_chart(
+    output: &Path,
+    scene: &crate::Scene,
+    baked: &crate::Baked,
+    chart: u32,
+    settings: &Settings,
+) -> Result<Option<image::RgbImage>, BakeDirError> {
+    let found = baked
+        .layout
+        .atlases
+        .iter()
+        .enumerate()
+        .find_map(|(a, atlas)| {
+            atlas
+                .charts
+                .iter()
+                .find(|p| p.chart == chart as usize)
+                .map(|p| (a, p))
+        });
+    let Some((a, placed)) = found else {
+        return Ok(None);
+    };
+    let path = output.join(atlas_file("atlas", AtlasId(a as u32), "png"));
+    let atlas = image::open(&path)
+        .map_err(|e| crate::write::WriteError::Encode(format!("{}: {e}", path.display())))?
+        .to_rgb8();
+    let frame = placed.frame();
+    let (mean, covered) = crate::chart_texture::render_linear(
+        scene,
+        &baked.charts[chart as usize],
+        &frame,
+        settings.texture.jitter,
+        settings.texture.quantity,
+    );
+    let (w, h) = (frame.width, frame.height);
+    let pad = baked.layout_padding;
+    let grey = image::Rgb([96, 96, 96]);
+    let gap = 4;
+    let mut picture = image::RgbImage::from_pixel(2 * w + gap, h, image::Rgb([255, 255, 255]));
+    for y in 0..h {
+        for x in 0..w {
+            let k = (y * w + x) as usize;
+            // The atlas texel of chart texel (x, y): past the padding, transposed if rotated
+            // (as raster::assemble places it).
+            let (ax, ay) = match placed.placement.rotated {
+                false => (placed.placement.x + pad + x, placed.placement.y + pad + y),
+                true => (placed.placement.x + pad + y, placed.placement.y + pad + x),
+            };
+            let written = match atlas.get_pixel_checked(ax, ay) {
+                Some(p) if covered[k] => *p,
+                _ => grey,
+            };
+            let reference = if covered[k] {
+                let d = baked.tonemap.display(mean[k]);
+                image::Rgb(d.to_array().map(|c| c.round().clamp(0.0, 255.0) as u8))
+            } else {
+                grey
+            };
+            picture.put_pixel(x, y, written);
+            picture.put_pixel(w + gap + x, y, reference);
+        }
+    }
+    Ok(Some(crate::write::html::thumbnail(&picture)))
 }
 
 /// The name of atlas `id`: `PREFIX_NN.EXTENSION`.

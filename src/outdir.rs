@@ -256,6 +256,10 @@ fn is_output_name(name: &str) -> bool {
         || numbered("texture_", ".png")
         || numbered("report_atlas_", ".png")
         || numbered("report_error_", ".png")
+        || name
+            .strip_prefix("report_worst_")
+            .and_then(|rest| rest.strip_suffix(".png"))
+            .is_some_and(|n| n.len() == 1 && n.bytes().all(|b| b.is_ascii_digit()))
 }
 
 /// Removes staging folders of runs that no longer exist (a SIGKILL leaves one behind).
@@ -413,6 +417,7 @@ mod tests {
             "report.html",
             "report_atlas_01.png",
             "report_error_12.png",
+            "report_worst_0.png",
         ] {
             assert!(is_output_name(name), "{name}");
         }

@@ -652,7 +652,11 @@ fn a_bake_writes_report_html_with_its_pictures_unless_asked_not_to() {
         .skip(1)
         .map(|s| s.split('"').next().unwrap())
         .collect();
-    assert_eq!(shown.len(), 2 * atlases.len(), "{shown:?}");
+    let worst_shown = shown
+        .iter()
+        .filter(|s| s.starts_with("report_worst_"))
+        .count();
+    assert_eq!(shown.len() - worst_shown, 2 * atlases.len(), "{shown:?}");
     let files: Vec<&str> = report["files"]
         .as_array()
         .unwrap()
@@ -674,6 +678,34 @@ fn a_bake_writes_report_html_with_its_pictures_unless_asked_not_to() {
         assert_eq!(h.width().max(h.height()), 128);
     }
     assert!(files.contains(&"report.html"));
+    // The worst charts: as written beside the reference at the same texels. Halves that show
+    // different texels (a wrong offset, transposition or atlas) differ in their mean colour.
+    let worst = report["error"]["worst_charts"].as_array().unwrap();
+    assert!(!worst.is_empty());
+    for k in 0..worst.len() {
+        let name = format!("report_worst_{k}.png");
+        assert!(shown.contains(&name.as_str()), "{name} not shown");
+        assert!(files.contains(&name.as_str()), "{name}");
+        let picture = image::open(dir.join(&name)).unwrap().to_rgb8();
+        let (w, h) = picture.dimensions();
+        let half = |from: u32| {
+            let mut sum = [0.0f64; 3];
+            for y in 0..h {
+                for x in from..from + w / 2 - 1 {
+                    let p = picture.get_pixel(x, y);
+                    (0..3).for_each(|c| sum[c] += p[c] as f64);
+                }
+            }
+            sum.map(|s| s / ((w / 2 - 1) * h) as f64)
+        };
+        let (written, reference) = (half(0), half(w - w / 2 + 1));
+        for c in 0..3 {
+            assert!(
+                (written[c] - reference[c]).abs() < 3.0,
+                "{name}: {written:?} against {reference:?}"
+            );
+        }
+    }
     let (dir, report) = bake_ok("room", "no-html", &["--no-html"]);
     assert!(!dir.join("report.html").exists());
     let files = report["files"].as_array().unwrap();

@@ -103,6 +103,11 @@ pub fn write_pictures(
     Ok(())
 }
 
+/// The picture of the `k`-th worst chart: as written, beside its reference.
+pub fn worst_picture(k: usize) -> String {
+    format!("report_worst_{k}.png")
+}
+
 fn atlas_picture(i: usize) -> String {
     format!("report_atlas_{i:02}.png")
 }
@@ -136,7 +141,7 @@ pub fn write_to(w: &mut impl Write, report: &Report) -> std::io::Result<()> {
          table{{border-collapse:collapse;margin:1em 0}}td,th{{padding:2px 10px;text-align:left;\
          border-bottom:1px solid #ddd}}td.n{{text-align:right}}figure{{display:inline-block;\
          margin:0 1em 1em 0;vertical-align:top}}img{{border:1px solid #999;max-width:512px}}\
-         img.heat{{image-rendering:pixelated;width:512px}}</style></head><body>"
+         img.heat,img.crop{{image-rendering:pixelated}}img.heat{{width:512px}}</style></head><body>"
     )?;
     writeln!(w, "<h1>{}</h1>", escape(&report.input))?;
     writeln!(w, "<table>")?;
@@ -210,20 +215,24 @@ pub fn write_to(w: &mut impl Write, report: &Report) -> std::io::Result<()> {
         writeln!(w, "<h2>Worst charts</h2><table>")?;
         writeln!(
             w,
-            "<tr><th>chart</th><th>material</th><th>centre (m)</th><th>RMSE</th><th>points</th></tr>"
+            "<tr><th>chart</th><th>material</th><th>centre (m)</th><th>RMSE</th><th>points</th>\
+             <th>as written | exact reference, same texels</th></tr>"
         )?;
-        for c in &e.worst_charts {
+        for (k, c) in e.worst_charts.iter().enumerate() {
             writeln!(
                 w,
                 "<tr><td>{}</td><td>{}</td><td>{:.2} {:.2} {:.2}</td><td class=\"n\">{:.2}</td>\
-                 <td class=\"n\">{}</td></tr>",
+                 <td class=\"n\">{}</td><td><img class=\"crop\" src=\"{}\" alt=\"chart {} as \
+                 written and its reference\"></td></tr>",
                 c.chart,
                 escape(&c.material),
                 c.centre[0],
                 c.centre[1],
                 c.centre[2],
                 c.rmse,
-                c.points
+                c.points,
+                worst_picture(k),
+                c.chart
             )?;
         }
         writeln!(w, "</table>")?;
