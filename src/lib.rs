@@ -11,7 +11,7 @@
 //! - shared by the stages: [`frame`] (a chart's texel frame), [`search`] (the one bisection),
 //!   [`shading`] (the quantity at a surface point), [`mipmap`] (prefiltered base colour);
 //! - [`settings`]: one `Settings`, a part per stage; [`report`]: the `report.json` of a bake and
-//!   the stage bookkeeping ([`report::Recorder`]); [`write`]: the VRML97 and glTF writers;
+//!   the stage bookkeeping ([`report::Recorder`]); [`write`](mod@write): the VRML97, glTF and HTML writers;
 //! - [`inspect`]: statistics of a loaded scene;
 //! - [`sample`]: deterministic lit sample scenes with the character of simulation output.
 #![forbid(unsafe_code)]

@@ -20,7 +20,7 @@
 //! `scripts/crosscheck.py`: 46.75 dB). How far the points lie from the input is reported.
 //!
 //! An xatlas chart has no plane: there the point its atlas UV shows starts a search
-//! ([`locate_under`]) for the input point under the output point (along the normal of the input
+//! (`locate_under`) for the input point under the output point (along the normal of the input
 //! triangle found), so what the simplified triangles' linear UVs distort is measured; its
 //! distance in space is reported with the others.
 //!
