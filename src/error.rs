@@ -291,3 +291,19 @@ impl BakeDirError {
         }
     }
 }
+
+/// Errors of [`crate::view::serve`].
+#[derive(Debug, thiserror::Error)]
+pub enum ViewError {
+    #[error("{0} is not a bake's folder (it holds no report.json)")]
+    NotABake(PathBuf),
+    #[error("cannot listen on 127.0.0.1:{port}: {message}")]
+    Listen { port: u16, message: String },
+}
+
+impl ViewError {
+    /// Whose fault this is: the folder and the port are the caller's.
+    pub fn kind(&self) -> ErrorKind {
+        ErrorKind::Caller
+    }
+}

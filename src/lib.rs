@@ -44,6 +44,7 @@ pub mod settings;
 pub mod shading;
 pub mod simplify;
 pub mod tonemap;
+pub mod view;
 pub mod write;
 pub mod xatlas_charts;
 

@@ -245,6 +245,14 @@ enum Command {
         #[command(flatten)]
         bake_args: BakeArgs,
     },
+    /// Serve a bake's folder on 127.0.0.1 and print the URL of its report.html (until Ctrl-C).
+    View {
+        /// A bake's output folder (it holds report.json).
+        folder: PathBuf,
+        /// Port to listen on (0: any free one).
+        #[arg(long, default_value_t = 0)]
+        port: u16,
+    },
     /// Print what a scene holds: counts, materials, illuminance statistics, bounds, warnings.
     Inspect {
         /// Input .gltf or .glb file.
@@ -610,6 +618,14 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 force,
                 &settings,
             )
+        }
+        Command::View { folder, port } => {
+            let mut printed = Ok(());
+            lumatlas::view::serve(&folder, port, |url| {
+                printed = print(&format!("{}: {url} (Ctrl-C to stop)", folder.display()));
+            })
+            .map_err(|e| (e.kind(), e))?;
+            printed
         }
         Command::Inspect { input, input_args } => {
             let settings = Settings {
