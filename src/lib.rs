@@ -111,8 +111,9 @@ pub trait Observer: Sync {
     fn warning(&self, _warning: &str) {}
 }
 
-/// `n` and the noun in its number: "1 atlas", "2 atlases".
-pub(crate) fn count(n: impl Into<u64>, one: &str, many: &str) -> String {
+/// `n` and the noun in its number: "1 atlas", "2 atlases" (the stage lines', the errors' and
+/// the command line's summary).
+pub fn count(n: impl Into<u64>, one: &str, many: &str) -> String {
     let n = n.into();
     format!("{n} {}", if n == 1 { one } else { many })
 }

@@ -582,9 +582,9 @@ fn summary(target: &Path, report: &lumatlas::report::Report, gltf: &str, seconds
         .collect();
     let atlases = report.atlases.len();
     format!(
-        "{}: {atlases} {} ({}), scene.wrl, {gltf}, report.json{}; PSNR {:.1} dB ({seconds:.1} s)",
+        "{}: {} ({}), scene.wrl, {gltf}, report.json{}; PSNR {:.1} dB ({seconds:.1} s)",
         target.display(),
-        if atlases == 1 { "atlas" } else { "atlases" },
+        lumatlas::count(atlases as u64, "atlas", "atlases"),
         sizes.into_iter().collect::<Vec<_>>().join(", "),
         if report
             .files
