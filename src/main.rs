@@ -520,17 +520,7 @@ fn bake(
         console.warning(&warning);
     }
     if !console.quiet {
-        let gltf = if settings.output.glb {
-            "scene.glb"
-        } else {
-            "scene.gltf, scene.bin"
-        };
-        print(&summary(
-            target,
-            &report,
-            gltf,
-            start.elapsed().as_secs_f64(),
-        ))?;
+        print(&summary(target, &report, start.elapsed().as_secs_f64()))?;
     }
     Ok(())
 }
@@ -574,27 +564,31 @@ fn poor_bake(report: &lumatlas::report::Report) -> Vec<String> {
 }
 
 /// The one line a successful bake prints.
-fn summary(target: &Path, report: &lumatlas::report::Report, gltf: &str, seconds: f64) -> String {
+fn summary(target: &Path, report: &lumatlas::report::Report, seconds: f64) -> String {
     let sizes: std::collections::BTreeSet<String> = report
         .atlases
         .iter()
         .map(|a| format!("{}×{}", a.width, a.height))
         .collect();
-    let atlases = report.atlases.len();
+    // The scene and report files the bake wrote (report.json records them), in this order.
+    let named = [
+        "scene.wrl",
+        "scene.gltf",
+        "scene.bin",
+        "scene.glb",
+        lumatlas::outdir::REPORT,
+        lumatlas::write::html::REPORT_HTML,
+    ];
+    let files: Vec<&str> = named
+        .into_iter()
+        .filter(|name| report.files.iter().any(|f| f == name))
+        .collect();
     format!(
-        "{}: {} ({}), scene.wrl, {gltf}, report.json{}; PSNR {:.1} dB ({seconds:.1} s)",
+        "{}: {} ({}), {}; PSNR {:.1} dB ({seconds:.1} s)",
         target.display(),
-        lumatlas::count(atlases as u64, "atlas", "atlases"),
+        lumatlas::count(report.atlases.len() as u64, "atlas", "atlases"),
         sizes.into_iter().collect::<Vec<_>>().join(", "),
-        if report
-            .files
-            .iter()
-            .any(|f| f == lumatlas::write::html::REPORT_HTML)
-        {
-            ", report.html"
-        } else {
-            ""
-        },
+        files.join(", "),
         report.error.psnr
     )
 }
