@@ -83,7 +83,27 @@ fn view_serves_the_bake_and_nothing_else() {
         );
         assert_eq!(body, std::fs::read(dir.join(file)).unwrap());
     }
-    for outside in ["/../Cargo.toml", "/nothing.png", "/.hidden"] {
+    // X_ITE comes from the binary, beside the folder's files.
+    for (file, kind) in [
+        ("x_ite.min.js", "text/javascript"),
+        ("assets/lib/mikktspace_bg.wasm", "application/wasm"),
+    ] {
+        let (status, headers, body) = get(&address, &format!("/_x_ite/{file}"));
+        assert!(
+            status.contains("200") && headers.contains(kind),
+            "{file}: {status} {headers}"
+        );
+        assert_eq!(
+            body,
+            std::fs::read(repo("assets/x_ite").join(file)).unwrap()
+        );
+    }
+    for outside in [
+        "/../Cargo.toml",
+        "/nothing.png",
+        "/.hidden",
+        "/_x_ite/assets/lib/libktx.wasm",
+    ] {
         let (status, _, _) = get(&address, outside);
         assert!(status.contains("404"), "{outside}: {status}");
     }
@@ -94,4 +114,30 @@ fn view_serves_the_bake_and_nothing_else() {
     assert!(String::from_utf8(out.stderr)
         .unwrap()
         .contains("holds no report.json"));
+}
+
+/// Every vendored X_ITE file is served, and every served one is vendored.
+#[test]
+fn the_shipped_x_ite_files_are_the_vendored_folder() {
+    fn walk(dir: &std::path::Path, base: &std::path::Path, out: &mut Vec<String>) {
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                walk(&path, base, out);
+            } else if path.file_name().unwrap() != "VERSION" {
+                let relative = path.strip_prefix(base).unwrap();
+                out.push(relative.to_string_lossy().replace('\\', "/"));
+            }
+        }
+    }
+    let base = repo("assets/x_ite");
+    let mut vendored = Vec::new();
+    walk(&base, &base, &mut vendored);
+    vendored.sort();
+    let mut shipped: Vec<String> = lumatlas::view::X_ITE_FILES
+        .iter()
+        .map(|(name, _)| name.to_string())
+        .collect();
+    shipped.sort();
+    assert_eq!(shipped, vendored);
 }
