@@ -117,7 +117,9 @@ pub fn bake_to_dir(
     let mut report = crate::report::build(input, &scene, &baked, &atlases, timings);
     report.triangles_out = mesh.triangle_count();
     report.lightmap = lightmap_report;
-    // report.html and its pictures before report.json, whose file list records them.
+    // report.html and its pictures before report.json, whose file list records them; the
+    // report's live view finds the scenes in the list so far.
+    report.files = staging.written()?;
     if html {
         let padding = baked.layout_padding;
         for (i, mut thumbnail) in thumbnails.into_iter().enumerate() {

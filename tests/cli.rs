@@ -678,6 +678,20 @@ fn a_bake_writes_report_html_with_its_pictures_unless_asked_not_to() {
         assert_eq!(h.width().max(h.height()), 128);
     }
     assert!(files.contains(&"report.html"));
+    // The live view offers the VRML97 and the glTF scene the bake wrote, in that order.
+    let scenes = html
+        .split("data-scenes=\"")
+        .nth(1)
+        .and_then(|s| s.split('"').next())
+        .expect("the live view's scene list");
+    let scenes: serde_json::Value = serde_json::from_str(&scenes.replace("&quot;", "\"")).unwrap();
+    let offered: Vec<&str> = scenes
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["file"].as_str().unwrap())
+        .collect();
+    assert_eq!(offered, ["scene.wrl", "scene.gltf"]);
     // The worst charts: as written beside the reference at the same texels. Halves that show
     // different texels (a wrong offset, transposition or atlas) differ in their mean colour.
     let worst = report["error"]["worst_charts"].as_array().unwrap();

@@ -2,6 +2,8 @@
 //! the atlases, the measured error, triangles in and out, time and memory per stage), then per
 //! atlas a thumbnail with its charts outlined beside a heat map of where its displayed error
 //! is. The pictures are small PNGs beside it (`report_atlas_NN.png`, `report_error_NN.png`).
+//! Served by `lumatlas view`, the page adds a live 3D view of the VRML97 and the glTF scene in
+//! X_ITE, which the server ships (browsers do not let a page from `file://` fetch scene files).
 
 use std::io::Write;
 use std::path::Path;
@@ -135,13 +137,16 @@ pub fn write_to(w: &mut impl Write, report: &Report) -> std::io::Result<()> {
     writeln!(w, "<!DOCTYPE html>")?;
     writeln!(w, "<html lang=\"en\"><head><meta charset=\"utf-8\">")?;
     writeln!(w, "<title>lumatlas: {}</title>", escape(&report.input))?;
+    // No favicon request: the server has none, and a 404 is a console error.
+    writeln!(w, "<link rel=\"icon\" href=\"data:,\">")?;
     writeln!(
         w,
         "<style>body{{font:14px system-ui,sans-serif;margin:2em;background:#fafafa;color:#222}}\
          table{{border-collapse:collapse;margin:1em 0}}td,th{{padding:2px 10px;text-align:left;\
          border-bottom:1px solid #ddd}}td.n{{text-align:right}}figure{{display:inline-block;\
          margin:0 1em 1em 0;vertical-align:top}}img{{border:1px solid #999;max-width:512px}}\
-         img.heat,img.crop{{image-rendering:pixelated}}img.heat{{width:512px}}</style></head><body>"
+         img.heat,img.crop{{image-rendering:pixelated}}img.crop{{max-height:256px}}\
+         img.heat{{width:512px}}</style></head><body>"
     )?;
     writeln!(w, "<h1>{}</h1>", escape(&report.input))?;
     writeln!(w, "<table>")?;
@@ -196,6 +201,7 @@ pub fn write_to(w: &mut impl Write, report: &Report) -> std::io::Result<()> {
         format!("{:.0} MB", report.peak_rss_bytes as f64 / 1e6),
     )?;
     writeln!(w, "</table>")?;
+    write_live(w, report)?;
     writeln!(w, "<h2>Time and memory per stage</h2><table>")?;
     writeln!(w, "<tr><th>stage</th><th>seconds</th><th>peak MB</th></tr>")?;
     for (stage, s) in &report.timings_s {
@@ -274,3 +280,42 @@ pub fn write_to(w: &mut impl Write, report: &Report) -> std::io::Result<()> {
     }
     writeln!(w, "</body></html>")
 }
+
+/// The scenes the live view offers (label, file), from the report's file list.
+fn scenes(report: &Report) -> Vec<(&'static str, &str)> {
+    let find = |ext: &str| report.files.iter().find(|f| f.ends_with(ext));
+    let mut scenes = Vec::new();
+    if let Some(f) = find(".wrl") {
+        scenes.push(("VRML97", f.as_str()));
+    }
+    if let Some(f) = find(".gltf").or_else(|| find(".glb")) {
+        scenes.push(("glTF", f.as_str()));
+    }
+    scenes
+}
+
+/// The live view: a note when the page comes from disk; served, X_ITE with a button per
+/// scene and a list of the loaded scene's viewpoints. `#live` carries `data-state` (loading,
+/// loaded, failed) and `data-scene` for scripts that wait on it (the suite's browser test).
+fn write_live(w: &mut impl Write, report: &Report) -> std::io::Result<()> {
+    let scenes = scenes(report);
+    if scenes.is_empty() {
+        return Ok(());
+    }
+    let list: Vec<String> = scenes
+        .iter()
+        .map(|(label, file)| serde_json::json!({ "label": label, "file": file }).to_string())
+        .collect();
+    writeln!(
+        w,
+        "<h2>Live view</h2><div id=\"live\" data-state=\"off\" data-scenes=\"{}\">\
+         <p id=\"live-note\">Run <code>lumatlas view</code> on this folder to see the scenes \
+         here: browsers do not let a page opened from disk load scene files.</p></div>",
+        escape(&format!("[{}]", list.join(",")))
+    )?;
+    writeln!(w, "<script>{LIVE_SCRIPT}</script>")
+}
+
+/// The live view's script (see [`write_live`]); X_ITE's API: `browser.loadURL`, the scene's
+/// root nodes and their `children`, a viewpoint's `set_bind`.
+const LIVE_SCRIPT: &str = include_str!("live.js");
