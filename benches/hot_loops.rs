@@ -37,7 +37,7 @@ impl Room {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/room.glb");
         let settings = Settings::default();
         let scene = lumatlas::scene::load(&path, &settings.input).expect("the room loads");
-        let charts = lumatlas::charts::build(&scene, &ChartSettings::default());
+        let charts = lumatlas::charts::build(&scene, &ChartSettings::default(), &lumatlas::Quiet);
         let tonemap =
             lumatlas::tonemap::compute(&scene, settings.texture.quantity, &settings.tonemap);
         let (frames, _) = lumatlas::chart_texture::resolutions(

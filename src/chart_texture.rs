@@ -405,7 +405,7 @@ mod tests {
             t.push([3 * i, 3 * i + 1, 3 * i + 2]);
         }
         let scene = Scene::from_triangles(&p, &t, &vec![glam::Vec3::ONE; p.len()]);
-        let charts = build(&scene, &ChartSettings::default());
+        let charts = build(&scene, &ChartSettings::default(), &crate::Quiet);
         assert_eq!(charts.len(), 100);
         let (r, cap) = resolutions(&scene, &charts, &TextureSettings::default(), 0.0, 4, 1);
         assert!(r.iter().all(|f| f.texels() == 1));
@@ -419,7 +419,7 @@ mod tests {
     fn texture_density_sets_the_texel_unless_the_scene_cap_applies() {
         // Once per metre: 1024 texels per metre, finer than the 1 cm default.
         let scene = floor_and_wall(1.0);
-        let charts = build(&scene, &ChartSettings::default());
+        let charts = build(&scene, &ChartSettings::default(), &crate::Quiet);
         let (r, cap) = resolutions(&scene, &charts, &TextureSettings::default(), 0.0, 2048, 16);
         let floor = charts
             .iter()
@@ -431,7 +431,7 @@ mod tests {
         // Ten times per metre asks for 10^10 texels: the floor rises until the scene holds
         // 4 × 16 × 2048² texels, the floor's texel sqrt(100 m² / 268M) ≈ 0.61 mm.
         let scene = floor_and_wall(10.0);
-        let charts = build(&scene, &ChartSettings::default());
+        let charts = build(&scene, &ChartSettings::default(), &crate::Quiet);
         let (r, cap) = resolutions(&scene, &charts, &TextureSettings::default(), 0.0, 2048, 16);
         let total: u64 = r.iter().map(TexelFrame::texels).sum();
         assert!(
@@ -457,7 +457,7 @@ mod tests {
         // Ten repeats per metre of a 1024² texture ask for 0.098 mm; a finest texel of 4 mm
         // stops it at 1 mm, so the floor's 100 m² take 10⁸ texels and no cap.
         let scene = floor_and_wall(10.0);
-        let charts = build(&scene, &ChartSettings::default());
+        let charts = build(&scene, &ChartSettings::default(), &crate::Quiet);
         let (r, cap) = resolutions(
             &scene,
             &charts,
@@ -494,7 +494,7 @@ mod tests {
         let mut scene =
             Scene::from_triangles(&p, &[[0, 1, 2], [0, 2, 3]], &[Vec3::splat(500.0); 4]);
         scene.materials[0].base_color_factor = glam::Vec4::new(0.5, 0.5, 0.5, 1.0);
-        let chart = &build(&scene, &ChartSettings::default())[0];
+        let chart = &build(&scene, &ChartSettings::default(), &crate::Quiet)[0];
         for (quantity, linear) in [
             (Quantity::Illuminance, 0.5),
             (

@@ -137,12 +137,25 @@ pub struct Chart {
 }
 
 /// Stage 1: all charts of a scene.
-pub fn build(scene: &Scene, settings: &ChartSettings) -> Vec<Chart> {
+pub fn build(
+    scene: &Scene,
+    settings: &ChartSettings,
+    observer: &dyn crate::Observer,
+) -> Vec<Chart> {
     if settings.method == ChartMethod::Xatlas {
         return crate::xatlas_charts::build(scene);
     }
     let geometry = Geometry::new(scene);
-    let welded = weld(scene);
+    // Progress in two parts, each about half the stage on a 3M-triangle scene: the weld, a
+    // sequential pass over the vertices, then the adjacency and the growth, counted in the
+    // triangles the charts take.
+    observer.begin(
+        "charts",
+        scene.vertices.position.len() as u64,
+        "vertices welded",
+    );
+    let welded = weld(scene, observer);
+    observer.begin("charts", scene.triangles.len() as u64, "triangles grown");
     let adjacency = Adjacency::new(scene, &welded);
     let cos_limit = settings.normal_angle_deg.to_radians().cos();
 
@@ -173,6 +186,7 @@ pub fn build(scene: &Scene, settings: &ChartSettings) -> Vec<Chart> {
                 id,
                 cos_limit,
             );
+            observer.advance(members.len() as u64);
             members_of.push(members);
             grew = true;
         }
@@ -220,6 +234,9 @@ const FOLD_TESTS_BASE: usize = 4096;
 /// slivers (each spanning many cells) is coarsened until it does.
 const FOLD_CELLS_PER_MEMBER: u64 = 16;
 
+/// The weld reports progress every this many vertices.
+const WELD_PROGRESS_EVERY: usize = 1 << 14;
+
 const UNASSIGNED: u32 = u32::MAX;
 /// Marks triangles a chart is still deciding about.
 const PENDING: u32 = u32::MAX - 1;
@@ -249,7 +266,7 @@ impl Geometry {
 }
 
 /// Step 1 - a representative vertex per vertex: the first of those within the tolerance.
-fn weld(scene: &Scene) -> Vec<u32> {
+fn weld(scene: &Scene, observer: &dyn crate::Observer) -> Vec<u32> {
     let bounds = scene.world_bounds();
     let tolerance = (bounds.size().length() * WELD_TOLERANCE).max(f64::MIN_POSITIVE);
     let cell = 2.0 * tolerance;
@@ -261,6 +278,9 @@ fn weld(scene: &Scene) -> Vec<u32> {
     let mut grid: HashMap<(i64, i64, i64), Vec<u32>> = HashMap::new();
     let mut rep = Vec::with_capacity(positions.len());
     for (i, p) in positions.iter().enumerate() {
+        if i % WELD_PROGRESS_EVERY == WELD_PROGRESS_EVERY - 1 {
+            observer.advance(WELD_PROGRESS_EVERY as u64);
+        }
         let p = p.as_dvec3();
         let (x, y, z) = key(p);
         // Only cells within the tolerance of the point can hold a match: usually just its own.
@@ -935,7 +955,7 @@ mod tests {
     fn tiles_cover_the_chart_exactly() {
         // A 1 × 1 m chart at 1 cm per texel, at most 30 texels per tile: 4 × 4 tiles.
         let s = grid(3, true);
-        let chart = &build(&s, &ChartSettings::default())[0];
+        let chart = &build(&s, &ChartSettings::default(), &crate::Quiet)[0];
         let tiles = tile(&s, chart, 0.01, 30);
         assert_eq!(tiles.len(), 16);
         let area: f64 = tiles.iter().map(|t| t.area).sum();
@@ -979,7 +999,7 @@ mod tests {
     #[test]
     fn a_planar_quad_is_one_chart() {
         let s = grid(4, true);
-        let charts = build(&s, &ChartSettings::default());
+        let charts = build(&s, &ChartSettings::default(), &crate::Quiet);
         assert_eq!(charts.len(), 1);
         assert_eq!(charts[0].triangles.len(), 32);
         assert!((charts[0].area - 1.0).abs() < 1e-6);
@@ -990,8 +1010,8 @@ mod tests {
 
     #[test]
     fn unwelded_input_gives_the_same_charts() {
-        let welded = build(&grid(4, true), &ChartSettings::default());
-        let unwelded = build(&grid(4, false), &ChartSettings::default());
+        let welded = build(&grid(4, true), &ChartSettings::default(), &crate::Quiet);
+        let unwelded = build(&grid(4, false), &ChartSettings::default(), &crate::Quiet);
         assert_eq!(unwelded.len(), welded.len());
         let mut a: Vec<u32> = welded[0].triangles.clone();
         let mut b: Vec<u32> = unwelded[0].triangles.clone();
@@ -1018,7 +1038,7 @@ mod tests {
             .flat_map(|f| [[f[0], f[1], f[2]], [f[0], f[2], f[3]]])
             .collect();
         let s = scene(&corners, &triangles);
-        let charts = build(&s, &ChartSettings::default());
+        let charts = build(&s, &ChartSettings::default(), &crate::Quiet);
         assert_eq!(charts.len(), 6);
         for c in &charts {
             assert_eq!(c.triangles.len(), 2);
@@ -1060,6 +1080,7 @@ mod tests {
                     normal_angle_deg: angle,
                     ..Default::default()
                 },
+                &crate::Quiet,
             );
             assert_within_angle(&s, &charts, angle);
             assert_no_folds(&s, &charts);
@@ -1102,7 +1123,7 @@ mod tests {
             geometry.normal.iter().all(|n| n.y > 0.9),
             "the ramp is gentle"
         );
-        let charts = build(&s, &ChartSettings::default());
+        let charts = build(&s, &ChartSettings::default(), &crate::Quiet);
         assert!(charts.len() >= 2, "{} chart(s)", charts.len());
         assert_no_folds(&s, &charts);
         assert_within_angle(&s, &charts, 45.0);
@@ -1134,14 +1155,14 @@ mod tests {
     #[test]
     fn a_wide_fan_connects_consecutive_triangles_only() {
         let s = coplanar_fan(1000);
-        let welded = weld(&s);
+        let welded = weld(&s, &crate::Quiet);
         let adjacency = Adjacency::new(&s, &welded);
         // A chain: 2 (k − 1) entries, not k (k − 1).
         assert_eq!(adjacency.neighbours.len(), 2 * 999);
         assert_eq!(adjacency.of(500), &[499, 501]);
         // A narrow one keeps every pair.
         let s = coplanar_fan(FAN_ALL_PAIRS as u32);
-        let adjacency = Adjacency::new(&s, &weld(&s));
+        let adjacency = Adjacency::new(&s, &weld(&s, &crate::Quiet));
         let k = FAN_ALL_PAIRS;
         assert_eq!(adjacency.neighbours.len(), k * (k - 1));
     }
@@ -1163,12 +1184,12 @@ mod tests {
         let start = std::time::Instant::now();
         let positions = [DVec3::ZERO, DVec3::X, DVec3::Z];
         let copies = scene(&positions, &vec![[0, 2, 1]; 20_000]);
-        let charts = build(&copies, &ChartSettings::default());
+        let charts = build(&copies, &ChartSettings::default(), &crate::Quiet);
         // No two copies may share a chart: one chart each.
         assert_eq!(charts.len(), 20_000);
         assert_partition(&copies, &charts);
         let fan = coplanar_fan(5000);
-        let charts = build(&fan, &ChartSettings::default());
+        let charts = build(&fan, &ChartSettings::default(), &crate::Quiet);
         assert_partition(&fan, &charts);
         assert_no_folds(&fan, &charts);
         // Quadratic work (the behaviour before the bounds) took minutes at these sizes.

@@ -505,7 +505,7 @@ mod tests {
         for t in &mut scene.triangles {
             t.material = MaterialId(1);
         }
-        let chart = &build(&scene, &ChartSettings::default())[0];
+        let chart = &build(&scene, &ChartSettings::default(), &crate::Quiet)[0];
         let resolution = TexelFrame {
             texel: DVec2::splat(0.1),
             width: 10,
@@ -564,7 +564,7 @@ mod tests {
             }
         }
         let scene = Scene::from_triangles(&p, &triangles, &e);
-        let chart = &build(&scene, &ChartSettings::default())[0];
+        let chart = &build(&scene, &ChartSettings::default(), &crate::Quiet)[0];
         let tonemap = ToneMap {
             operator: crate::tonemap::Operator::Linear,
             quantity: Quantity::Illuminance,

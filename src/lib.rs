@@ -103,10 +103,15 @@ pub struct BakedAtlas<'a> {
 pub trait Observer: Sync {
     /// One line per finished stage.
     fn stage(&self, _line: &str) {}
-    /// A long stage starts (`"chart textures"`, `"bake"`) with this many charts to do.
-    fn begin(&self, _stage: &str, _charts: u64) {}
-    /// One more chart of the stage begun last is done (called from any thread).
-    fn step(&self) {}
+    /// A long stage starts (`"charts"`, `"chart textures"`, `"bake"`) with `total` of `unit`
+    /// (`"triangles"`, `"charts"`) to do.
+    fn begin(&self, _stage: &str, _total: u64, _unit: &str) {}
+    /// `n` more units of the stage begun last are done (called from any thread).
+    fn advance(&self, _n: u64) {}
+    /// One more unit is done.
+    fn step(&self) {
+        self.advance(1);
+    }
     /// A warning about the input (degenerate triangles, NaN, …), one line.
     fn warning(&self, _warning: &str) {}
 }
@@ -134,7 +139,9 @@ pub fn bake(
     let mut record = report::Recorder::start();
 
     // Stage 1 - charts.
-    let (charts, s) = record.stage("charts", || charts::build(scene, &settings.charts));
+    let (charts, s) = record.stage("charts", || {
+        charts::build(scene, &settings.charts, observer)
+    });
     observer.stage(&format!(
         "charts: {} from {} ({s:.2} s)",
         count(charts.len() as u64, "chart", "charts"),
@@ -256,6 +263,7 @@ pub fn bake(
     observer.begin(
         "bake",
         layout.atlases.iter().map(|a| a.charts.len() as u64).sum(),
+        "charts",
     );
     let mut finish = |(i, fitted): (usize, raster::FittedAtlas)| {
         let image = raster::assemble(&layout.atlases[i], fitted);
@@ -491,7 +499,7 @@ fn measure_charts(
     settings: &Settings,
     observer: &dyn Observer,
 ) -> MeasuredCharts {
-    observer.begin("chart textures", charts.len() as u64);
+    observer.begin("chart textures", charts.len() as u64, "charts");
     let measured: Vec<Measured> = charts
         .par_iter()
         .zip(&frames)

@@ -356,6 +356,7 @@ struct Progress {
     stage: String,
     done: u64,
     total: u64,
+    unit: String,
     started: Instant,
     /// When the last plain line was printed (off a terminal).
     printed: Instant,
@@ -429,7 +430,7 @@ impl lumatlas::Observer for Console {
         Console::warning(self, warning);
     }
 
-    fn begin(&self, stage: &str, charts: u64) {
+    fn begin(&self, stage: &str, total: u64, unit: &str) {
         self.end_progress();
         if self.quiet {
             return;
@@ -437,11 +438,11 @@ impl lumatlas::Observer for Console {
         // The estimate is our own message, shown once a twentieth is done: indicatif's rate
         // at the first charts said "6m left" for a 9 s stage.
         let bar = self.terminal.then(|| {
-            let style = indicatif::ProgressStyle::with_template(
-                "{prefix}: {bar:40} {pos}/{len} charts {msg}",
-            )
+            let style = indicatif::ProgressStyle::with_template(&format!(
+                "{{prefix}}: {{bar:40}} {{pos}}/{{len}} {unit} {{msg}}"
+            ))
             .expect("a valid template");
-            let bar = indicatif::ProgressBar::new(charts).with_style(style);
+            let bar = indicatif::ProgressBar::new(total).with_style(style);
             bar.set_prefix(stage.to_string());
             bar
         });
@@ -449,25 +450,26 @@ impl lumatlas::Observer for Console {
         *self.progress.lock().unwrap_or_else(|e| e.into_inner()) = Some(Progress {
             stage: stage.to_string(),
             done: 0,
-            total: charts,
+            total,
+            unit: unit.to_string(),
             started: now,
             printed: now,
             bar,
         });
     }
 
-    fn step(&self) {
+    fn advance(&self, n: u64) {
         let mut progress = self.progress.lock().unwrap_or_else(|e| e.into_inner());
         let Some(p) = progress.as_mut() else {
             return;
         };
-        p.done += 1;
+        p.done += n;
         let elapsed = p.started.elapsed().as_secs_f64();
         let left = (p.done * 20 >= p.total && elapsed >= 1.0)
             .then(|| elapsed * (p.total - p.done.min(p.total)) as f64 / p.done as f64);
         match &p.bar {
             Some(bar) => {
-                bar.inc(1);
+                bar.inc(n);
                 if let Some(left) = left {
                     bar.set_message(format!("(about {left:.0} s left)"));
                 }
@@ -479,10 +481,11 @@ impl lumatlas::Observer for Console {
                         .map(|s| format!(", about {s:.0} s left"))
                         .unwrap_or_default();
                     eprintln!(
-                        "{}: {} of {} charts ({:.0} %, {elapsed:.0} s{left})",
+                        "{}: {} of {} {} ({:.0} %, {elapsed:.0} s{left})",
                         p.stage,
                         p.done,
                         p.total,
+                        p.unit,
                         100.0 * p.done as f64 / p.total.max(1) as f64
                     );
                 }

@@ -394,7 +394,7 @@ mod tests {
             DVec3::new(0.03, 0.095, 0.01),
         ];
         let scene = Scene::from_triangles(&p, &[[0, 1, 2]], &[Vec3::ONE; 3]);
-        let chart = build(&scene, &ChartSettings::default()).remove(0);
+        let chart = build(&scene, &ChartSettings::default(), &crate::Quiet).remove(0);
         let corners = charts::projected(&scene, &chart)[0].map(|c| (c - chart.rect.min) / texel_m);
         (scene, chart, corners)
     }

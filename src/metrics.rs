@@ -782,7 +782,7 @@ mod tests {
     #[test]
     fn a_point_inside_finds_its_triangle_and_one_outside_the_nearest() {
         let scene = quad(|_| 100.0);
-        let charts = charts::build(&scene, &Default::default());
+        let charts = charts::build(&scene, &Default::default(), &crate::Quiet);
         assert_eq!(charts.len(), 1);
         let chart = &charts[0];
         let grid = ChartGrid::new(&scene, chart);
@@ -831,7 +831,7 @@ mod tests {
             triangles.push([id(i + 1, 0), id(i, 0), apex]);
         }
         let scene = Scene::from_triangles(&p, &triangles, &vec![Vec3::ONE; p.len()]);
-        let charts = charts::build(&scene, &Default::default());
+        let charts = charts::build(&scene, &Default::default(), &crate::Quiet);
         assert_eq!(charts.len(), 1);
         let chart = &charts[0];
         let grid = ChartGrid::new(&scene, chart);
@@ -896,7 +896,7 @@ mod tests {
     fn the_nearest_point_is_what_a_search_of_every_triangle_finds() {
         // Points up to 1 cm off a curved chart and past its ends and edges.
         let (scene, _) = striped_arc();
-        let charts = charts::build(&scene, &Default::default());
+        let charts = charts::build(&scene, &Default::default(), &crate::Quiet);
         assert_eq!(charts.len(), 1);
         let chart = &charts[0];
         let grid = ChartGrid::new(&scene, chart);

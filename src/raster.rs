@@ -319,7 +319,7 @@ mod tests {
         ];
         let e: Vec<Vec3> = p.iter().map(|q| Vec3::splat(light(q.x, q.z))).collect();
         let scene = Scene::from_triangles(&p, &[[0, 1, 2], [0, 2, 3]], &e);
-        let chart = build(&scene, &ChartSettings::default()).remove(0);
+        let chart = build(&scene, &ChartSettings::default(), &crate::Quiet).remove(0);
         (scene, chart)
     }
 

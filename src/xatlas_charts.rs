@@ -189,6 +189,7 @@ mod tests {
                 method: charts::ChartMethod::Xatlas,
                 ..Default::default()
             },
+            &crate::Quiet,
         );
         assert_eq!(charts.len(), 1);
         let c = &charts[0];

@@ -536,6 +536,15 @@ fn a_bake_says_one_line_quietly_nothing_and_warns_when_poor() {
         assert!(lines.len() > 10, "{stage}: {stderr}");
         assert!(lines.iter().all(|l| l.contains(" charts (")), "{stderr}");
     }
+    // The charts stage counts the vertices it welds, then the triangles its charts take.
+    for unit in [" vertices welded (", " triangles grown ("] {
+        assert!(
+            stderr
+                .lines()
+                .any(|l| l.starts_with("charts: ") && l.contains(unit)),
+            "{unit}: {stderr}"
+        );
+    }
     // -q: nothing at all, even with progress lines due.
     let out = bake_room("quiet", &["-q"], &[("LUMATLAS_PROGRESS_S", "0")]);
     assert!(out.status.success());
