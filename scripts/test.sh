@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The whole test suite: formatting and lints, the Rust tests, the Khronos glTF validator on the
 # samples and their bakes, the baked VRML in a real VRML97 browser, and the cross-checks with
-# other people's tools (trimesh, pyrender, view3dscene), including proof that they can fail.
-# Installs what it needs (see validate_gltf.sh, render_vrml.sh and python_env.sh).
+# other people's tools (trimesh, pyrender, view3dscene, X_ITE in Chromium), including proof that
+# they can fail. Installs what it needs (see validate_gltf.sh, render_vrml.sh, browser_test.sh
+# and python_env.sh).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -37,6 +38,13 @@ scripts/validate_gltf.sh --max-warnings 0 "$lightmap/scene.gltf"
 "$(scripts/python_env.sh)" scripts/check_lightmap.py "$lightmap"
 scripts/render_vrml.sh "$out" "$out/view3dscene.png"
 python3 scripts/check_image.py "$out/view3dscene.png"
+echo "== the room's report.html in Chromium through lumatlas view: both scenes in X_ITE against view3dscene"
+# The top of the report as Chromium shows it; LUMATLAS_BLESS=1 makes it the README's picture.
+screenshot="target/report-screenshot.png"
+scripts/browser_test.sh target/release/lumatlas "$out" "$screenshot"
+if [ -n "${LUMATLAS_BLESS:-}" ]; then
+  cp "$screenshot" docs/report.png
+fi
 echo "== cross-checks with trimesh, pyrender and view3dscene"
 python="$(scripts/python_env.sh)"
 "$python" scripts/crosscheck.py samples/room.glb "$out"

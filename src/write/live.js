@@ -8,7 +8,7 @@
   live.innerHTML = '<p><span id="live-scenes"></span> viewpoint <select id="live-views">' +
     '</select> <span id="live-status"></span></p>' +
     '<x3d-canvas id="live-canvas" splashScreen="false" notifications="false" ' +
-    'style="display:block;width:960px;height:720px;max-width:100%;border:1px solid #999">' +
+    'style="display:block;width:960px;height:720px;max-width:100%;outline:1px solid #999">' +
     '</x3d-canvas><p>Drag to look around, wheel to move; the canvas’s menu (right click) ' +
     'has more. X_ITE, a web VRML97/X3D and glTF browser (MIT), is served with lumatlas.</p>';
   const status = document.getElementById("live-status");
