@@ -143,7 +143,7 @@ pub fn build(
     observer: &dyn crate::Observer,
 ) -> Vec<Chart> {
     if settings.method == ChartMethod::Xatlas {
-        return crate::xatlas_charts::build(scene);
+        return crate::xatlas_charts::build(scene, observer);
     }
     let geometry = Geometry::new(scene);
     // Progress in two parts, each about half the stage on a 3M-triangle scene: the weld, a

@@ -104,7 +104,7 @@ pub trait Observer: Sync {
     /// One line per finished stage.
     fn stage(&self, _line: &str) {}
     /// A long stage starts (`"charts"`, `"chart textures"`, `"bake"`) with `total` of `unit`
-    /// (`"triangles"`, `"charts"`) to do.
+    /// (`"triangles grown"`, `"charts"`; `"%"`, of 100, where only a percentage is known) to do.
     fn begin(&self, _stage: &str, _total: u64, _unit: &str) {}
     /// `n` more units of the stage begun last are done (called from any thread).
     fn advance(&self, _n: u64) {}

@@ -438,10 +438,13 @@ impl lumatlas::Observer for Console {
         // The estimate is our own message, shown once a twentieth is done: indicatif's rate
         // at the first charts said "6m left" for a 9 s stage.
         let bar = self.terminal.then(|| {
-            let style = indicatif::ProgressStyle::with_template(&format!(
-                "{{prefix}}: {{bar:40}} {{pos}}/{{len}} {unit} {{msg}}"
-            ))
-            .expect("a valid template");
+            let template = if unit == "%" {
+                "{prefix}: {bar:40} {pos} % {msg}".to_string()
+            } else {
+                format!("{{prefix}}: {{bar:40}} {{pos}}/{{len}} {unit} {{msg}}")
+            };
+            let style =
+                indicatif::ProgressStyle::with_template(&template).expect("a valid template");
             let bar = indicatif::ProgressBar::new(total).with_style(style);
             bar.set_prefix(stage.to_string());
             bar
@@ -480,14 +483,15 @@ impl lumatlas::Observer for Console {
                     let left = left
                         .map(|s| format!(", about {s:.0} s left"))
                         .unwrap_or_default();
-                    eprintln!(
-                        "{}: {} of {} {} ({:.0} %, {elapsed:.0} s{left})",
-                        p.stage,
-                        p.done,
-                        p.total,
-                        p.unit,
-                        100.0 * p.done as f64 / p.total.max(1) as f64
-                    );
+                    let percent = 100.0 * p.done as f64 / p.total.max(1) as f64;
+                    if p.unit == "%" {
+                        eprintln!("{}: {percent:.0} % ({elapsed:.0} s{left})", p.stage);
+                    } else {
+                        eprintln!(
+                            "{}: {} of {} {} ({percent:.0} %, {elapsed:.0} s{left})",
+                            p.stage, p.done, p.total, p.unit
+                        );
+                    }
                 }
             }
         }

@@ -20,7 +20,7 @@ use crate::charts::{self, Chart, ChartId, Projection, Rect};
 use crate::scene::Scene;
 
 /// Stage 1 by xatlas: all charts of a scene (the guarantees in [`crate::charts`]).
-pub fn build(scene: &Scene) -> Vec<Chart> {
+pub fn build(scene: &Scene, observer: &dyn crate::Observer) -> Vec<Chart> {
     // Step 1 - xatlas's charts of the whole scene.
     let positions: Vec<[f32; 3]> = scene
         .vertices
@@ -30,7 +30,28 @@ pub fn build(scene: &Scene) -> Vec<Chart> {
         .collect();
     let faces: Vec<[u32; 3]> = scene.triangles.iter().map(|t| t.vertices).collect();
     let materials: Vec<u32> = scene.triangles.iter().map(|t| t.material.0).collect();
-    let xatlas = lumatlas_xatlas::charts(&positions, &faces, &materials)
+    // xatlas's progress, per step in percent, from its threads: each step's bar is advanced
+    // by what its percentage rose since the last call.
+    let reported = std::sync::Mutex::new(None::<(lumatlas_xatlas::Step, u32)>);
+    let progress = |step: lumatlas_xatlas::Step, percent: u32| {
+        let mut last = reported.lock().unwrap_or_else(|e| e.into_inner());
+        let done = match *last {
+            Some((s, done)) if s == step => done,
+            _ => {
+                let stage = match step {
+                    lumatlas_xatlas::Step::AddMesh => "charts (xatlas's mesh set-up)",
+                    lumatlas_xatlas::Step::ComputeCharts => "charts (xatlas's charts)",
+                };
+                observer.begin(stage, 100, "%");
+                0
+            }
+        };
+        if percent > done {
+            observer.advance((percent - done) as u64);
+        }
+        *last = Some((step, percent.max(done)));
+    };
+    let xatlas = lumatlas_xatlas::charts_with_progress(&positions, &faces, &materials, &progress)
         .expect("the scene's indices are in range, which is all xatlas checks");
 
     // Step 2 - each chart's triangles; the ones xatlas left out alone.

@@ -433,6 +433,23 @@ fn bake_room(folder: &str, args: &[&str], env: &[(&str, &str)]) -> std::process:
 }
 
 #[test]
+fn xatlas_charts_report_their_progress_in_percent() {
+    let out = bake_room(
+        "xatlas-progress",
+        &["--charts", "xatlas", "--atlases", "2", "--atlas-size", "512"],
+        &[("LUMATLAS_PROGRESS_S", "0")],
+    );
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert!(out.status.success(), "{stderr}");
+    let lines: Vec<&str> = stderr
+        .lines()
+        .filter(|l| l.starts_with("charts (xatlas's charts): "))
+        .collect();
+    assert!(lines.len() > 2, "{stderr}");
+    assert!(lines.iter().all(|l| l.contains(" % (")), "{stderr}");
+}
+
+#[test]
 fn every_command_line_error_is_one_line_with_exit_2() {
     // Clap's own errors (malformed values, unknown options, a missing -o) and ours (values out
     // of range, negative numbers taken as values and then judged) read alike.

@@ -5,7 +5,7 @@
 //! (it does not link on Linux) and without `AddUvMesh`, so this small C shim (`src/shim.cpp`)
 //! replaces it; all unsafe code of lumatlas lives here.
 
-use std::os::raw::c_int;
+use std::os::raw::{c_int, c_void};
 
 extern "C" {
     fn lumatlas_xatlas_charts(
@@ -16,6 +16,8 @@ extern "C" {
         materials: *const u32,
         face_chart: *mut i32,
         face_uv: *mut f32,
+        progress: Option<extern "C" fn(i32, i32, *mut c_void)>,
+        progress_user: *mut c_void,
     ) -> i32;
     #[allow(clippy::too_many_arguments)]
     fn lumatlas_xatlas_pack(
@@ -43,16 +45,51 @@ pub struct Charts {
     pub face_uv: Vec<[[f32; 2]; 3]>,
 }
 
+/// The two steps of [`charts`] that report progress.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Step {
+    /// `AddMesh`: the mesh's topology.
+    AddMesh,
+    /// `ComputeCharts`: segmentation and parametrisation, most of the time.
+    ComputeCharts,
+}
+
+/// Where [`charts`] reports progress: a step and its percentage, called from any of xatlas's
+/// threads, each step's percentages rising to 100.
+pub type Progress<'a> = &'a (dyn Fn(Step, u32) + Sync);
+
+extern "C" fn forward_progress(step: i32, percent: i32, user: *mut c_void) {
+    // SAFETY: `user` is the `&Progress` that `charts` passed, alive for the whole call.
+    let progress = unsafe { &*(user as *const Progress) };
+    let step = if step == 0 {
+        Step::AddMesh
+    } else {
+        Step::ComputeCharts
+    };
+    progress(step, percent.clamp(0, 100) as u32);
+}
+
 /// xatlas's `ComputeCharts` (segmentation and parametrisation, default options) on a mesh;
 /// charts never cross `materials` (one per face). `None` when xatlas refuses the mesh (an
 /// index out of range).
 pub fn charts(positions: &[[f32; 3]], faces: &[[u32; 3]], materials: &[u32]) -> Option<Charts> {
+    charts_with_progress(positions, faces, materials, &|_, _| {})
+}
+
+/// [`charts`], reporting its progress to `progress`.
+pub fn charts_with_progress(
+    positions: &[[f32; 3]],
+    faces: &[[u32; 3]],
+    materials: &[u32],
+    progress: Progress,
+) -> Option<Charts> {
     assert_eq!(faces.len(), materials.len());
     let n = faces.len();
     let mut face_chart = vec![-1i32; n];
     let mut face_uv = vec![[[0f32; 2]; 3]; n];
     // SAFETY: the pointers cover `positions.len()` vertices, `n` faces, `n` materials and the
-    // `n`-sized outputs, which the shim writes within those bounds only.
+    // `n`-sized outputs, which the shim writes within those bounds only; `progress` outlives
+    // the call, which is the only time the shim uses it.
     let count = unsafe {
         lumatlas_xatlas_charts(
             positions.as_ptr().cast(),
@@ -62,6 +99,8 @@ pub fn charts(positions: &[[f32; 3]], faces: &[[u32; 3]], materials: &[u32]) -> 
             materials.as_ptr(),
             face_chart.as_mut_ptr(),
             face_uv.as_mut_ptr().cast(),
+            Some(forward_progress),
+            &progress as *const Progress as *mut c_void,
         )
     };
     (count >= 0).then(|| Charts {

@@ -5,17 +5,39 @@
 // after PackCharts, which stretches each chart to whole texels).
 #include "../vendor/xatlas.cpp"
 
+// xatlas's progress as lumatlas takes it: the step (0: adding the mesh, 1: computing charts)
+// and its percentage, from any of xatlas's threads. The caller's function never cancels.
+typedef void (*lumatlas_progress)(int32_t step, int32_t percent, void *user);
+struct ProgressTarget
+{
+	lumatlas_progress func;
+	void *user;
+};
+
+static bool forward_progress(xatlas::ProgressCategory category, int progress, void *user)
+{
+	const ProgressTarget *target = (const ProgressTarget *)user;
+	const int32_t step = category == xatlas::ProgressCategory::AddMesh ? 0 : 1;
+	target->func(step, progress, target->user);
+	return true;
+}
+
 extern "C" {
 
 // Charts of a triangle mesh. positions: 3 floats per vertex; indices: 3 per face; materials:
 // one per face (charts never cross materials). Writes face_chart[f] (the chart of face f, or -1
 // when xatlas left the face out) and face_uv[6f .. 6f + 6] (its corners' chart UVs, in xatlas's
 // parametric units). Returns the chart count, or -1 when xatlas refused the mesh.
+// progress (may be null) gets each step's percentage as it moves.
 int32_t lumatlas_xatlas_charts(const float *positions, uint32_t vertex_count,
                                const uint32_t *indices, uint32_t face_count,
-                               const uint32_t *materials, int32_t *face_chart, float *face_uv)
+                               const uint32_t *materials, int32_t *face_chart, float *face_uv,
+                               lumatlas_progress progress, void *progress_user)
 {
 	xatlas::Atlas *atlas = xatlas::Create();
+	ProgressTarget target = {progress, progress_user};
+	if (progress)
+		xatlas::SetProgressCallback(atlas, forward_progress, &target);
 	xatlas::MeshDecl decl;
 	decl.vertexPositionData = positions;
 	decl.vertexPositionStride = 3 * sizeof(float);
