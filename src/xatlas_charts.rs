@@ -172,7 +172,7 @@ mod tests {
             &Default::default(),
         )
         .unwrap();
-        let charts = build(&scene);
+        let charts = build(&scene, &crate::Quiet);
         let mut owner = vec![0u32; scene.triangles.len()];
         for c in &charts {
             for &t in &c.triangles {
