@@ -59,7 +59,8 @@ def main(argv):
     failures, mismatched = [], 0
 
     def check(ok, text):
-        print(("ok    " if ok else "FAIL  ") + text)
+        # On the broken bake only the picture comparison is judged: its 404s are expected.
+        print(("ok    " if ok else "seen  " if expect_mismatch else "FAIL  ") + text)
         if not ok:
             failures.append(text)
 

@@ -133,7 +133,7 @@ pub fn bake_to_dir(
                 crate::write::write_png(&output.join(name), &picture, png_compression)?;
             }
         }
-        crate::write::html::write(output, &report)?;
+        crate::write::html::write(output, &report, settings)?;
     }
     report.files = staging.written()?;
     report.files.push(crate::outdir::REPORT.to_string());

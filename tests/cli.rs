@@ -436,7 +436,14 @@ fn bake_room(folder: &str, args: &[&str], env: &[(&str, &str)]) -> std::process:
 fn xatlas_charts_report_their_progress_in_percent() {
     let out = bake_room(
         "xatlas-progress",
-        &["--charts", "xatlas", "--atlases", "2", "--atlas-size", "512"],
+        &[
+            "--charts",
+            "xatlas",
+            "--atlases",
+            "2",
+            "--atlas-size",
+            "512",
+        ],
         &[("LUMATLAS_PROGRESS_S", "0")],
     );
     let stderr = String::from_utf8(out.stderr).unwrap();
@@ -704,6 +711,11 @@ fn a_bake_writes_report_html_with_its_pictures_unless_asked_not_to() {
         assert_eq!(h.width().max(h.height()), 128);
     }
     assert!(files.contains(&"report.html"));
+    // The options: every setting, as the library holds them (the defaults here).
+    assert!(
+        html.contains("AtlasSettings { atlases: 16, atlas_size: 2048, padding: 2"),
+        "no options in report.html"
+    );
     // The live view offers the VRML97 and the glTF scene the bake wrote, in that order.
     let scenes = html
         .split("data-scenes=\"")

@@ -13,7 +13,7 @@ use image::{Rgb, RgbImage};
 use crate::layout::Layout;
 use crate::metrics::HeatMap;
 use crate::report::Report;
-use crate::settings::PngCompression;
+use crate::settings::{PngCompression, Settings};
 use crate::write::{atomic_write, write_png, WriteError};
 
 /// The report's file name.
@@ -126,13 +126,14 @@ fn escape(text: &str) -> String {
         .replace('"', "&quot;")
 }
 
-/// Writes `report.html` for `report` into `dir`, beside the pictures [`write_pictures`] wrote.
-pub fn write(dir: &Path, report: &Report) -> Result<(), WriteError> {
-    atomic_write(&dir.join(REPORT_HTML), |w| write_to(w, report))
+/// Writes `report.html` for `report`, baked with `settings`, into `dir`, beside the pictures
+/// [`write_pictures`] wrote.
+pub fn write(dir: &Path, report: &Report, settings: &Settings) -> Result<(), WriteError> {
+    atomic_write(&dir.join(REPORT_HTML), |w| write_to(w, report, settings))
 }
 
 /// The HTML text.
-pub fn write_to(w: &mut impl Write, report: &Report) -> std::io::Result<()> {
+pub fn write_to(w: &mut impl Write, report: &Report, settings: &Settings) -> std::io::Result<()> {
     let e = &report.error;
     writeln!(w, "<!DOCTYPE html>")?;
     writeln!(w, "<html lang=\"en\"><head><meta charset=\"utf-8\">")?;
@@ -202,6 +203,7 @@ pub fn write_to(w: &mut impl Write, report: &Report) -> std::io::Result<()> {
     )?;
     writeln!(w, "</table>")?;
     write_live(w, report)?;
+    write_options(w, settings)?;
     writeln!(w, "<h2>Time and memory per stage</h2><table>")?;
     writeln!(w, "<tr><th>stage</th><th>seconds</th><th>peak MB</th></tr>")?;
     for (stage, s) in &report.timings_s {
@@ -279,6 +281,45 @@ pub fn write_to(w: &mut impl Write, report: &Report) -> std::io::Result<()> {
         }
     }
     writeln!(w, "</body></html>")
+}
+
+/// Every option of the bake, a row per stage's settings as the library holds them (so nothing
+/// is left out or renamed on the way: the names are `Settings`' fields, documented there).
+fn write_options(w: &mut impl Write, settings: &Settings) -> std::io::Result<()> {
+    writeln!(
+        w,
+        "<details><summary>Options (every setting of the bake)</summary><table class=\"options\">"
+    )?;
+    let Settings {
+        input,
+        charts,
+        tonemap,
+        texture,
+        compress,
+        allocation,
+        atlas,
+        simplify,
+        output,
+    } = settings;
+    let rows: [(&str, String); 9] = [
+        ("input", format!("{input:?}")),
+        ("charts", format!("{charts:?}")),
+        ("tonemap", format!("{tonemap:?}")),
+        ("texture", format!("{texture:?}")),
+        ("compress", format!("{compress:?}")),
+        ("allocation", format!("{allocation:?}")),
+        ("atlas", format!("{atlas:?}")),
+        ("simplify", format!("{simplify:?}")),
+        ("output", format!("{output:?}")),
+    ];
+    for (stage, value) in rows {
+        writeln!(
+            w,
+            "<tr><th>{stage}</th><td><code>{}</code></td></tr>",
+            escape(&value)
+        )?;
+    }
+    writeln!(w, "</table></details>")
 }
 
 /// The scenes the live view offers (label, file), from the report's file list.
