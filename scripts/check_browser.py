@@ -10,6 +10,7 @@ Usage: check_browser.py OUTDIR SEEN REFERENCE.png [--expect-mismatch]
 Checks, each printed on a line of its own:
   - the page logged no console errors, failed requests or HTTP errors;
   - every scene of the live view loaded in X_ITE and lists the VRML's viewpoints, in order;
+  - choosing the list's last viewpoint changes the picture (by more than 10 times MAX_MEAN);
   - every scene's canvas shows something (at least 10 % of pixels off the background colour);
   - every scene's canvas matches the reference: compared in 4x4-pixel blocks (which leaves out
     single-pixel differences at silhouettes, where the two browsers' rasterisers and texture
@@ -74,6 +75,14 @@ def main(argv):
             f"{name}: viewpoints {scene['viewpoints']} (scene.wrl: {expected_views})",
         )
         picture = load(seen / scene["picture"])
+        if len(scene["viewpoints"]) > 1:
+            last = load(seen / scene["last_picture"])
+            moved = float(np.abs(blocks(last) - blocks(picture)).max(axis=2).mean())
+            check(
+                moved > 10 * MAX_MEAN,
+                f"{name}: viewpoint {scene['viewpoints'][-1]!r} chosen in the list shows another "
+                f"picture ({moved:.1f} levels from the default's on average)",
+            )
         background = picture[0, 0]
         cover = float((np.abs(picture - background).max(axis=2) > 8).mean())
         check(cover >= MIN_COVER, f"{name}: {100 * cover:.1f} % of the canvas shows the scene")

@@ -11,7 +11,7 @@
 import { spawn } from "node:child_process";
 import { mkdirSync, writeFileSync } from "node:fs";
 import { createRequire } from "node:module";
-import { join } from "node:path";
+import { join, resolve } from "node:path";
 import { createInterface } from "node:readline";
 
 const [lumatlas, outdir, out] = process.argv.slice(2);
@@ -19,7 +19,7 @@ if (!out) {
   console.error("usage: node scripts/report_browser.mjs LUMATLAS OUTDIR OUT");
   process.exit(2);
 }
-const require = createRequire(join(process.env.BROWSER_PREFIX, "node_modules", "x.js"));
+const require = createRequire(resolve(process.env.BROWSER_PREFIX, "node_modules", "x.js"));
 const puppeteer = require("puppeteer-core");
 mkdirSync(out, { recursive: true });
 
@@ -68,18 +68,30 @@ try {
     );
     const scene = await page.$eval("#live", l => ({ file: l.dataset.scene, state: l.dataset.state }));
     scene.viewpoints = await page.$$eval("#live-views option", o => o.map(x => x.textContent));
-    // Textures arrive after the scene: wait until two pictures a second apart are the same.
+    // Textures arrive after the scene, and a new viewpoint is flown to: wait until two
+    // pictures a second apart are the same.
     const canvas = await page.$("#live-canvas");
-    let last = null;
-    for (let k = 0; k < 30; k++) {
-      await new Promise(r => setTimeout(r, 1000));
-      const shot = Buffer.from(await canvas.screenshot());
-      if (last && shot.equals(last)) break;
-      last = shot;
+    const still = async () => {
+      let last = null;
+      for (let k = 0; k < 30; k++) {
+        await new Promise(r => setTimeout(r, 1000));
+        const shot = Buffer.from(await canvas.screenshot());
+        if (last && shot.equals(last)) break;
+        last = shot;
+      }
+      return last;
+    };
+    const stem = `live_${file.replace(/[^A-Za-z0-9]/g, "_")}`;
+    writeFileSync(join(out, `${stem}.png`), await still());
+    scene.picture = `${stem}.png`;
+    // The list's last viewpoint, then back to the first (the default) for what follows.
+    if (scene.viewpoints.length > 1) {
+      await page.select("#live-views", String(scene.viewpoints.length - 1));
+      writeFileSync(join(out, `${stem}_last.png`), await still());
+      scene.last_picture = `${stem}_last.png`;
+      await page.select("#live-views", "0");
+      await still();
     }
-    const name = `live_${file.replace(/[^A-Za-z0-9]/g, "_")}.png`;
-    writeFileSync(join(out, name), last);
-    scene.picture = name;
     const box = await canvas.boundingBox();
     scene.size = [Math.round(box.width), Math.round(box.height)];
     result.scenes.push(scene);
