@@ -20,32 +20,15 @@ lumatlas="$(cd "$(dirname "$1")" && pwd)/$(basename "$1")"
 outdir="$2"
 screenshot="${3:-}"
 
+. "$ROOT/scripts/install.sh"
 chromium="${CHROMIUM:-/usr/bin/chromium}"
-if [ ! -x "$chromium" ]; then
-  if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
-    echo "browser_test: installing chromium with apt-get" >&2
-    apt-get update -qq >&2
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >&2
-  else
-    echo "browser_test: $chromium not found (apt-get install chromium)" >&2
-    exit 2
-  fi
+if [ ! -x "$chromium" ] && ! apt_install browser_test chromium; then
+  echo "browser_test: $chromium not found (apt-get install chromium)" >&2
+  exit 2
 fi
 PREFIX="$ROOT/.tools/browser"
-installed="$(node -e 'try{process.stdout.write(require(process.argv[1]).version)}catch(e){}' \
-  "$PREFIX/node_modules/puppeteer-core/package.json" 2>/dev/null || true)"
-if [ "$installed" != "$PUPPETEER_CORE_VERSION" ]; then
-  echo "browser_test: installing puppeteer-core@$PUPPETEER_CORE_VERSION into $PREFIX" >&2
-  mkdir -p "$PREFIX"
-  log="$(mktemp)"
-  # puppeteer-core downloads no browser: it drives the system's Chromium.
-  if ! npm install --prefix "$PREFIX" --save-exact --no-audit --no-fund --loglevel=error \
-      "puppeteer-core@$PUPPETEER_CORE_VERSION" >"$log" 2>&1; then
-    cat "$log" >&2
-    exit 2
-  fi
-  rm -f "$log"
-fi
+# puppeteer-core downloads no browser: it drives the system's Chromium.
+npm_install browser_test "$PREFIX" puppeteer-core "$PUPPETEER_CORE_VERSION" || exit 2
 python="$("$ROOT/scripts/python_env.sh")"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT

@@ -35,12 +35,9 @@ if [ ! -x "$VENV/bin/python" ] || [ "$(cat "$STAMP" 2>/dev/null)" != "$WANT" ]; 
   echo "$WANT" >"$STAMP"
 fi
 # pyrender renders offscreen through OSMesa (PYOPENGL_PLATFORM=osmesa): Debian's libosmesa6.
+. "$ROOT/scripts/install.sh"
 if ! ldconfig -p 2>/dev/null | grep -q 'libOSMesa\.so'; then
-  if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
-    echo "python_env: installing libosmesa6 with apt-get" >&2
-    apt-get update -qq >&2
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libosmesa6 >&2
-  else
+  if ! apt_install python_env libosmesa6; then
     echo "python_env: warning: libOSMesa not found (apt-get install libosmesa6); pyrender will not render" >&2
   fi
 fi

@@ -42,12 +42,9 @@ fi
 if [ "${RENDER_VRML_TRANSPARENT:-0}" = 1 ]; then
   options+=(--screenshot-transparent)
 fi
+. "$(dirname "${BASH_SOURCE[0]}")/install.sh"
 if ! command -v view3dscene >/dev/null 2>&1 || ! command -v xvfb-run >/dev/null 2>&1; then
-  if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
-    echo "render_vrml: installing view3dscene, xvfb and xauth with apt-get" >&2
-    apt-get update -qq >&2
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq view3dscene xvfb xauth >&2
-  else
+  if ! apt_install render_vrml view3dscene xvfb xauth; then
     echo "render_vrml: view3dscene and xvfb-run are needed (apt-get install view3dscene xvfb)" >&2
     exit 2
   fi

@@ -13,14 +13,11 @@ GLTF_VALIDATOR_VERSION="2.0.0-dev.3.10"
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 PREFIX="$ROOT/.tools/node"
-PKG_JSON="$PREFIX/node_modules/gltf-validator/package.json"
 
+. "$ROOT/scripts/install.sh"
 # Node.js comes from Debian's packages when the machine lacks it (CI runs as root).
 if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
-  if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
-    echo "validate_gltf: installing nodejs and npm with apt-get" >&2
-    apt-get update -qq >&2 && apt-get install -y -qq nodejs npm >&2
-  fi
+  apt_install validate_gltf nodejs npm || true
 fi
 for tool in node npm; do
   if ! command -v "$tool" >/dev/null 2>&1; then
@@ -28,24 +25,6 @@ for tool in node npm; do
     exit 2
   fi
 done
-
-installed_version() {
-  [ -f "$PKG_JSON" ] || return 0
-  node -e 'process.stdout.write(String(require(process.argv[1]).version))' "$PKG_JSON" 2>/dev/null || true
-}
-
-if [ "$(installed_version)" != "$GLTF_VALIDATOR_VERSION" ]; then
-  echo "validate_gltf: installing gltf-validator@$GLTF_VALIDATOR_VERSION into $PREFIX" >&2
-  mkdir -p "$PREFIX"
-  log="$(mktemp)"
-  if ! npm install --prefix "$PREFIX" --save-exact --no-audit --no-fund --loglevel=error \
-      "gltf-validator@$GLTF_VALIDATOR_VERSION" >"$log" 2>&1; then
-    cat "$log" >&2
-    rm -f "$log"
-    echo "validate_gltf: npm install of gltf-validator@$GLTF_VALIDATOR_VERSION failed" >&2
-    exit 2
-  fi
-  rm -f "$log"
-fi
+npm_install validate_gltf "$PREFIX" gltf-validator "$GLTF_VALIDATOR_VERSION" || exit 2
 
 GLTF_VALIDATOR_PREFIX="$PREFIX" exec node "$ROOT/scripts/validate_gltf.mjs" "$@"

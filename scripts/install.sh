@@ -1,0 +1,37 @@
+# Sourced by the suite's scripts: installs what they need on a fresh machine, when missing.
+
+# apt_install WHO PACKAGE...: the packages with apt-get when running as root where apt-get is;
+# otherwise returns 1 and the caller says what is needed.
+apt_install() {
+  local who="$1"
+  shift
+  if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
+    echo "$who: installing $* with apt-get" >&2
+    apt-get update -qq >&2
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "$@" >&2
+  else
+    return 1
+  fi
+}
+
+# npm_install WHO PREFIX PACKAGE VERSION: exactly that version of the npm package into PREFIX
+# (its node_modules), unless it is there already; npm's log only on failure.
+npm_install() {
+  local who="$1" prefix="$2" package="$3" version="$4" installed log
+  installed="$(node -e 'try{process.stdout.write(String(require(process.argv[1]).version))}catch(e){}' \
+    "$prefix/node_modules/$package/package.json" 2>/dev/null || true)"
+  if [ "$installed" = "$version" ]; then
+    return 0
+  fi
+  echo "$who: installing $package@$version into $prefix" >&2
+  mkdir -p "$prefix"
+  log="$(mktemp)"
+  if ! npm install --prefix "$prefix" --save-exact --no-audit --no-fund --loglevel=error \
+      "$package@$version" >"$log" 2>&1; then
+    cat "$log" >&2
+    rm -f "$log"
+    echo "$who: npm install of $package@$version failed" >&2
+    return 2
+  fi
+  rm -f "$log"
+}
