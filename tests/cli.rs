@@ -369,6 +369,9 @@ fn an_impossible_budget_fails_with_the_numbers() {
 #[test]
 fn lightmap_mode_keeps_the_input_materials_and_adds_an_illuminance_atlas() {
     let (dir, report) = bake_ok("cornell", "cornell-lightmap", &["--gltf-mode", "lightmap"]);
+    // The report's live view says that X_ITE shows this glTF without its lightmap.
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    assert!(html.contains("glTF without its lightmap"));
     let gltf = read_json(&dir.join("scene.gltf"));
     assert_eq!(gltf["extensionsUsed"], serde_json::json!(["MOZ_lightmap"]));
     let materials = gltf["materials"].as_array().unwrap();

@@ -330,7 +330,14 @@ fn scenes(report: &Report) -> Vec<(&'static str, &str)> {
         scenes.push(("VRML97", f.as_str()));
     }
     if let Some(f) = find(".gltf").or_else(|| find(".glb")) {
-        scenes.push(("glTF", f.as_str()));
+        // X_ITE reads no MOZ_lightmap: a lightmap bake's glTF shows its base colours under
+        // X_ITE's headlight, which the button must say.
+        let label = if report.lightmap.is_some() {
+            "glTF without its lightmap (X_ITE reads no MOZ_lightmap)"
+        } else {
+            "glTF"
+        };
+        scenes.push((label, f.as_str()));
     }
     scenes
 }
