@@ -2,7 +2,7 @@
 """Check a `--gltf-mode lightmap` output with other people's tools: trimesh loads the scene with
 its input textures on TEXCOORD_0, and every primitive carries atlas UVs on TEXCOORD_1 (inside
 [0, 1]) into a lightmap texture attached by MOZ_lightmap, whose image Pillow opens at a
-power-of-two size. Triangle counts must match report.json.
+power-of-two size, with its RGBE twin (LUMATLAS_texture_rgbe) an RGBA PNG of the same size. Triangle counts must match report.json.
 
 Usage: scripts/check_lightmap.py OUTDIR   (run with the Python of scripts/python_env.sh)"""
 import json
@@ -60,13 +60,22 @@ def main():
             extension = material["extensions"]["MOZ_lightmap"]
             if extension["texCoord"] != 1 or not extension["intensity"] > 0:
                 fail(f"material {material.get('name')}: MOZ_lightmap {extension}")
-            lightmaps.add(gltf["textures"][extension["index"]]["source"])
-    for source in sorted(lightmaps):
+            texture = gltf["textures"][extension["index"]]
+            twin = texture.get("extensions", {}).get("LUMATLAS_texture_rgbe", {}).get("source")
+            lightmaps.add((texture["source"], twin))
+    if report["lightmap"]["encoding"] == "rgbe" and any(t is None for _, t in lightmaps):
+        fail("a lightmap texture lacks its LUMATLAS_texture_rgbe twin")
+    for source, twin in sorted(lightmaps, key=str):
         uri = gltf["images"][source]["uri"]
         with Image.open(os.path.join(out, uri)) as image:
             w, h = image.size
             if w & (w - 1) or h & (h - 1):
                 fail(f"{uri} is {w}x{h}, not a power of two")
+        if twin is not None:
+            twin_uri = gltf["images"][twin]["uri"]
+            with Image.open(os.path.join(out, twin_uri)) as image:
+                if image.size != (w, h) or image.mode != "RGBA":
+                    fail(f"{twin_uri} is {image.mode} {image.size}, not RGBA {w}x{h} as {uri}")
     print(
         f"{out}: trimesh loads {len(scene.geometry)} meshes, {faces} triangles, "
         f"{len(with_images)} with base colour textures; {len(lightmaps)} lightmap(s) on TEXCOORD_1"

@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # The whole test suite: formatting and lints, the Rust tests, the Khronos glTF validator on the
 # samples and their bakes, the baked VRML in a real VRML97 browser, and the cross-checks with
-# other people's tools (trimesh, pyrender, view3dscene, X_ITE in Chromium), including proof that
-# they can fail. Installs what it needs (see validate_gltf.sh, render_vrml.sh, browser_test.sh
-# and python_env.sh).
+# other people's tools (trimesh, pyrender, view3dscene, X_ITE and three.js in Chromium), including
+# proof that they can fail. Installs what it needs (see validate_gltf.sh, render_vrml.sh,
+# browser_test.sh, threejs_test.sh and python_env.sh).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -45,6 +45,8 @@ scripts/browser_test.sh target/release/lumatlas "$out" "$screenshot"
 if [ -n "${LUMATLAS_BLESS:-}" ]; then
   cp "$screenshot" docs/report.png
 fi
+echo "== the lightmap mode in three.js (Chromium): it matches the unlit bake, without banding"
+scripts/threejs_test.sh target/release/lumatlas samples/room.glb
 echo "== cross-checks with trimesh, pyrender and view3dscene"
 python="$(scripts/python_env.sh)"
 "$python" scripts/crosscheck.py samples/room.glb "$out"

@@ -26,7 +26,7 @@ use std::time::Instant;
 
 use crate::error::{BakeDirError, BakeError};
 use crate::report::{LightmapReport, Report};
-use crate::settings::{GltfMode, Settings};
+use crate::settings::{GltfMode, LightmapEncoding, Settings};
 use crate::shading::Quantity;
 use crate::tonemap::{ToneMap, TonemapSettings};
 use crate::write::gltf::Look;
@@ -222,6 +222,11 @@ fn atlas_file(prefix: &str, id: AtlasId, extension: &str) -> String {
     format!("{prefix}_{:02}.{extension}", id.0)
 }
 
+/// The shared-exponent twin of `lightmap_NN.png` (`--lightmap-encoding rgbe`).
+fn rgbe_file(id: AtlasId) -> String {
+    format!("lightmap_{:02}_rgbe.png", id.0)
+}
+
 /// A writer's error as the bake's: the writer's message already names the path, so only its
 /// cause is kept (else "cannot write X: cannot write X: ...").
 fn write_failure(path: &Path, e: crate::write::WriteError) -> BakeError {
@@ -251,17 +256,38 @@ fn lightmap(
     lm.texture.quantity = Quantity::Illuminance;
     lm.tonemap = TonemapSettings::default();
     let png_compression = settings.output.png_compression;
+    let encoding = settings.output.lightmap_encoding;
+    let hdr = settings.output.hdr;
     let mut sink = |id: AtlasId, atlas: &BakedAtlas| -> Result<(), BakeError> {
         let png = output.join(atlas_file("lightmap", id, "png"));
-        let lightmap = crate::raster::linear_rgb8(atlas.image, atlas.tonemap.white);
+        let (image, white) = (atlas.image, atlas.tonemap.white);
+        let lightmap = crate::raster::linear_rgb8(image, white);
         crate::write::write_png(&png, &lightmap, png_compression)
-            .map_err(|e| write_failure(&png, e))
+            .map_err(|e| write_failure(&png, e))?;
+        if encoding == LightmapEncoding::Rgbe {
+            let twin = output.join(rgbe_file(id));
+            let rgbe = crate::raster::rgbe8(image, white);
+            crate::write::write_png(&twin, &rgbe, png_compression)
+                .map_err(|e| write_failure(&twin, e))?;
+        }
+        if hdr {
+            // Illuminance in lux, unclipped: the lightmap bake's quantity.
+            let exr = output.join(atlas_file("lightmap", id, "exr"));
+            crate::raster::write_exr(&exr, image).map_err(|e| write_failure(&exr, e))?;
+        }
+        Ok(())
     };
     observer.stage("lightmap: baking illuminance atlases");
     let baked = crate::bake(scene, &lm, observer, &mut sink)?;
-    let lightmaps: Vec<String> = (0..baked.layout.atlases.len())
-        .map(|i| atlas_file("lightmap", AtlasId(i as u32), "png"))
+    let ids = (0..baked.layout.atlases.len()).map(|i| AtlasId(i as u32));
+    let lightmaps: Vec<String> = ids
+        .clone()
+        .map(|id| atlas_file("lightmap", id, "png"))
         .collect();
+    let rgbe: Vec<String> = match encoding {
+        LightmapEncoding::Rgbe => ids.map(rgbe_file).collect(),
+        LightmapEncoding::Linear => Vec::new(),
+    };
     // The input's base colour textures, as files beside the scene.
     let mut textures = Vec::with_capacity(scene.textures.len());
     for (i, texture) in scene.textures.iter().enumerate() {
@@ -280,11 +306,14 @@ fn lightmap(
         scene,
         textures: &textures,
         lightmaps: &lightmaps,
+        rgbe: &rgbe,
         intensity,
     };
     crate::write::gltf::write(output, &mesh, look, settings.output.glb)?;
     Ok(LightmapReport {
         files: lightmaps,
+        encoding,
+        rgbe_files: rgbe,
         scale_lux: scale,
         intensity,
         triangles: mesh.triangle_count(),

@@ -10,8 +10,9 @@ use lumatlas::charts::{ChartMethod, ChartSettings};
 use lumatlas::compress::CompressSettings;
 use lumatlas::error::ErrorKind;
 use lumatlas::scene::{LoadOptions, MemoryLimit, MissingIlluminance};
+use lumatlas::settings::SimplifySettings;
 use lumatlas::settings::{AllocationMethod, AllocationSettings, AtlasSettings, Packer};
-use lumatlas::settings::{GltfMode, OutputSettings, PngCompression, SimplifySettings};
+use lumatlas::settings::{GltfMode, LightmapEncoding, OutputSettings, PngCompression};
 use lumatlas::shading::Quantity;
 use lumatlas::tonemap::{Operator, TonemapSettings, White};
 use lumatlas::Settings;
@@ -92,7 +93,8 @@ struct BakeArgs {
     /// Gutter texels on each side of a chart in an atlas.
     #[arg(long, allow_negative_numbers = true, default_value_t = lumatlas::settings::DEFAULT_PADDING)]
     padding: u32,
-    /// Also write atlas_NN.exr with the linear quantity.
+    /// Also write atlas_NN.exr with the linear quantity (in lightmap mode also
+    /// lightmap_NN.exr, illuminance in lux).
     #[arg(long)]
     hdr: bool,
     /// Write scene.glb instead of scene.gltf + scene.bin.
@@ -105,6 +107,11 @@ struct BakeArgs {
     /// and textures, times an illuminance atlas through MOZ_lightmap).
     #[arg(long, value_enum, default_value_t = GltfMode::Unlit)]
     gltf_mode: GltfMode,
+    /// Lightmaps of --gltf-mode lightmap: rgbe (the 8-bit linear lightmap_NN.png every loader
+    /// reads, and a shared-exponent twin lightmap_NN_rgbe.png, without banding, for loaders
+    /// that know LUMATLAS_texture_rgbe) or linear (lightmap_NN.png alone; dim surfaces band).
+    #[arg(long, value_enum, default_value_t = LightmapEncoding::Rgbe)]
+    lightmap_encoding: LightmapEncoding,
     /// PNG compression of every image written: fast (PNG-tuned DEFLATE), default or best
     /// (zlib levels 6 and 9: up to a third smaller, 30 and 70 times slower to encode).
     #[arg(long, value_enum, default_value_t = PngCompression::Fast)]
@@ -212,6 +219,7 @@ impl BakeArgs {
                 hdr: self.hdr,
                 glb: self.glb,
                 gltf_mode: self.gltf_mode,
+                lightmap_encoding: self.lightmap_encoding,
                 png_compression: self.png_compression,
                 no_html: self.no_html,
             },

@@ -253,6 +253,8 @@ fn is_output_name(name: &str) -> bool {
     numbered("atlas_", ".png")
         || numbered("atlas_", ".exr")
         || numbered("lightmap_", ".png")
+        || numbered("lightmap_", ".exr")
+        || numbered("lightmap_", "_rgbe.png")
         || numbered("texture_", ".png")
         || numbered("report_atlas_", ".png")
         || numbered("report_error_", ".png")
@@ -413,6 +415,8 @@ mod tests {
             "atlas_00.png",
             "atlas_12.exr",
             "lightmap_03.png",
+            "lightmap_03.exr",
+            "lightmap_03_rgbe.png",
             "texture_00.png",
             "report.html",
             "report_atlas_01.png",
@@ -425,6 +429,7 @@ mod tests {
             "atlas_0.png",
             "notes.txt",
             "atlas_ab.png",
+            "lightmap_03_hdr.png",
             "crosscheck",
             "scene.obj",
         ] {

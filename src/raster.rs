@@ -264,20 +264,59 @@ pub fn linear_rgb8(image: &AtlasImage, scale: f32) -> image::RgbImage {
     rgb8(image, |v| v / scale * 255.0)
 }
 
+/// The same lightmap with a shared exponent (`--lightmap-encoding rgbe`), unclipped: per
+/// texel, [`rgbe`] of t = value / `scale`.
+pub fn rgbe8(image: &AtlasImage, scale: f32) -> image::RgbaImage {
+    let bytes = quantised(image, |v| rgbe(v / scale));
+    image::RgbaImage::from_raw(image.width, image.height, bytes).expect("4 bytes per texel")
+}
+
+/// `t` (non-negative) as RGB mantissas m and an exponent byte E: t = m × 2^(E − 136), which is
+/// Radiance's RGBE without its half-step offset (README, "Lightmap convention"); E = 0 is black.
+/// The largest mantissa is 128–255, so adjacent values are at most 1/128 apart at every level,
+/// and each comes back within half of that.
+pub fn rgbe(t: Vec3) -> [u8; 4] {
+    let max = t.max_element();
+    // Below 2^-128 (and NaN) is black; the exponent byte holds e + 128 for 2^(e-1) ≤ max < 2^e.
+    if max.is_nan() || max < 2f32.powi(-128) {
+        return [0; 4];
+    }
+    let mut e = max.log2().floor() as i32 + 1;
+    let mut f = 2f32.powi(8 - e);
+    if (max * f).round() > 255.0 {
+        e += 1;
+        f *= 0.5;
+    }
+    if e + 128 > 255 {
+        return [255; 4];
+    }
+    let [r, g, b] = (t * f)
+        .to_array()
+        .map(|c| c.round().clamp(0.0, 255.0) as u8);
+    [r, g, b, (e + 128) as u8]
+}
+
 /// An 8-bit image of `f` (0–255 per channel) at every texel, rows in parallel.
 fn rgb8(image: &AtlasImage, f: impl Fn(Vec3) -> Vec3 + Sync) -> image::RgbImage {
+    let bytes = quantised(image, |v| {
+        f(v).to_array().map(|c| c.round().clamp(0.0, 255.0) as u8)
+    });
+    image::RgbImage::from_raw(image.width, image.height, bytes).expect("3 bytes per texel")
+}
+
+/// The N samples `f` makes of every texel, in row order, rows in parallel.
+fn quantised<const N: usize>(image: &AtlasImage, f: impl Fn(Vec3) -> [u8; N] + Sync) -> Vec<u8> {
     let w = image.width as usize;
-    let mut bytes = vec![0u8; 3 * image.linear.len()];
-    bytes
-        .par_chunks_mut(3 * w.max(1))
+    let mut samples = vec![0; N * image.linear.len()];
+    samples
+        .par_chunks_mut(N * w.max(1))
         .zip(image.linear.par_chunks(w.max(1)))
         .for_each(|(out, row)| {
-            for (px, &v) in out.chunks_exact_mut(3).zip(row) {
-                let c = f(v).to_array().map(|c| c.round().clamp(0.0, 255.0) as u8);
-                px.copy_from_slice(&c);
+            for (px, &v) in out.chunks_exact_mut(N).zip(row) {
+                px.copy_from_slice(&f(v));
             }
         });
-    image::RgbImage::from_raw(image.width, image.height, bytes).expect("3 bytes per texel")
+    samples
 }
 
 /// Writes the linear quantity as an OpenEXR file of f32 RGB (atomically).
@@ -509,5 +548,53 @@ mod tests {
         assert_eq!(image.linear[6], Vec3::splat(30.0));
         assert_eq!(image.linear[3 * 8], Vec3::splat(10.0));
         assert!(image.linear.iter().all(|v| v.x >= 10.0 && v.x <= 30.0));
+    }
+
+    /// Issue 13's criterion for a lightmap: adjacent representable values at most 2 % apart
+    /// wherever E is at least 1 % of white, i.e. every illuminance there comes back within 1 %.
+    /// The RGBE twin keeps it far above white too; the 8-bit linear PNG does not.
+    #[test]
+    fn an_rgbe_lightmap_keeps_every_lit_level_within_half_a_percent_and_8_bits_do_not() {
+        let white = 4396.0; // lux: the room's lightmap white
+        let n = 4096;
+        // E from 1 % to 10,000 % of white, geometrically spaced, on a warm colour.
+        let lux: Vec<f32> = (0..n)
+            .map(|i| white * 0.01f32 * 1e4f32.powf(i as f32 / (n - 1) as f32))
+            .collect();
+        let colour = Vec3::new(1.0, 0.8, 0.6);
+        let image = AtlasImage {
+            width: n as u32,
+            height: 1,
+            linear: lux.iter().map(|&e| colour * e).collect(),
+            covered: vec![true; n],
+        };
+        let worst = |back: Vec<f32>, upto: f32| {
+            lux.iter()
+                .zip(back)
+                .filter(|(&e, _)| e <= upto)
+                .map(|(&e, b)| (b / e - 1.0).abs())
+                .fold(0.0f32, f32::max)
+        };
+        let rgbe = rgbe8(&image, white);
+        let decode = |p: &image::Rgba<u8>| p.0[0] as f32 * 2f32.powi(p.0[3] as i32 - 136) * white;
+        let worst_rgbe = worst(rgbe.pixels().map(decode).collect(), f32::INFINITY);
+        assert!(worst_rgbe <= 0.5 / 128.0 + 1e-6, "{worst_rgbe}");
+        let png8 = linear_rgb8(&image, white);
+        let worst8 = worst(
+            png8.pixels()
+                .map(|p| p.0[0] as f32 / 255.0 * white)
+                .collect(),
+            white,
+        );
+        assert!(worst8 > 0.1, "{worst8}");
+        assert_eq!(rgbe_of(0.0), [0; 4]);
+        assert_eq!(rgbe_of(f32::NAN), [0; 4]);
+        // 1.0 is 128 × 2^(129 − 136); just below 2^k rounds up into the next exponent.
+        assert_eq!(rgbe_of(1.0), [128, 128, 128, 129]);
+        assert_eq!(rgbe_of(0.99999), [128, 128, 128, 129]);
+    }
+
+    fn rgbe_of(t: f32) -> [u8; 4] {
+        rgbe(Vec3::splat(t))
     }
 }

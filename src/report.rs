@@ -9,6 +9,7 @@ use serde::Serialize;
 
 use crate::chart_texture::CapReport;
 use crate::scene::Scene;
+use crate::settings::LightmapEncoding;
 use crate::tonemap::ToneMap;
 use crate::Baked;
 
@@ -22,7 +23,13 @@ pub struct SizeBucket {
 /// The lightmap bake of `--gltf-mode lightmap`.
 #[derive(Clone, Debug, Serialize)]
 pub struct LightmapReport {
+    /// The 8-bit linear lightmap PNGs, one per atlas (`--hdr`'s `lightmap_NN.exr` are in the
+    /// report's `files`).
     pub files: Vec<String>,
+    /// "rgbe" or "linear" (`--lightmap-encoding`).
+    pub encoding: LightmapEncoding,
+    /// With "rgbe": the shared-exponent twins, one per atlas; else empty.
+    pub rgbe_files: Vec<String>,
     /// Illuminance of a texel value of 1 (255), lux (README, "Lightmap convention").
     pub scale_lux: f32,
     /// The `MOZ_lightmap` intensity written.

@@ -115,15 +115,39 @@ pub enum PngCompression {
     Best,
 }
 
+/// How a lightmap atlas's texels are stored (`--lightmap-encoding`; README, "Lightmap
+/// convention"). Every loader reads `lightmap_NN.png`, 8-bit linear as `MOZ_lightmap` clients
+/// (Hubs) take it; its steps are 11 % of brightness at 9/255, where a room's walls are when the
+/// white is set by a sun patch, and dim walls show contour rings. `rgbe` adds a twin that loaders
+/// which know it read instead.
+///
+/// Measured and left out (issue 13's note): 8-bit sRGB still has 6 % steps at 1 % of white and
+/// loaders would show it too bright; a 16-bit PNG was 25 times larger on the room, and
+/// Chromium decodes it to 8 bits by truncation, 4–6 % too dark in three.js.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LightmapEncoding {
+    /// The default: also `lightmap_NN_rgbe.png`, the same illuminance with a shared exponent
+    /// (RGB mantissas, the exponent in alpha), on the texture through `LUMATLAS_texture_rgbe`:
+    /// adjacent values at most 0.8 % apart at every level, and no clipping above white.
+    #[default]
+    Rgbe,
+    /// `lightmap_NN.png` alone.
+    Linear,
+}
+
 /// What is written besides the PNG atlases.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct OutputSettings {
-    /// Also write `atlas_NN.exr` with the linear quantity. Default: false.
+    /// Also write `atlas_NN.exr` with the linear quantity (and, in lightmap mode,
+    /// `lightmap_NN.exr` with the illuminance, lux). Default: false.
     pub hdr: bool,
     /// Write `scene.glb` instead of `scene.gltf` + `scene.bin`. Default: false.
     pub glb: bool,
     /// Default: unlit.
     pub gltf_mode: GltfMode,
+    /// Of `--gltf-mode lightmap`'s lightmap atlases. Default: rgbe.
+    pub lightmap_encoding: LightmapEncoding,
     /// Of the atlases, the lightmap atlases and the exported textures. Default: fast.
     pub png_compression: PngCompression,
     /// Leave out `report.html` and its pictures. Default: false (they are written).

@@ -373,7 +373,6 @@ fn lightmap_mode_keeps_the_input_materials_and_adds_an_illuminance_atlas() {
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
     assert!(html.contains("glTF without its lightmap"));
     let gltf = read_json(&dir.join("scene.gltf"));
-    assert_eq!(gltf["extensionsUsed"], serde_json::json!(["MOZ_lightmap"]));
     let materials = gltf["materials"].as_array().unwrap();
     assert!(materials
         .iter()
@@ -396,6 +395,78 @@ fn lightmap_mode_keeps_the_input_materials_and_adds_an_illuminance_atlas() {
     // The floor's repeating texture is exported beside the scene.
     assert!(dir.join("texture_00.png").exists() && dir.join("lightmap_00.png").exists());
     assert!(report["lightmap"]["scale_lux"].as_f64().unwrap() > 0.0);
+    // By default the 8-bit linear lightmap has a shared-exponent twin (issue 13): an RGBA PNG
+    // of the same size, on the same texture through LUMATLAS_texture_rgbe, listed in the report.
+    assert_eq!(report["lightmap"]["encoding"], "rgbe");
+    assert_eq!(
+        report["lightmap"]["rgbe_files"][0].as_str(),
+        Some("lightmap_00_rgbe.png")
+    );
+    let png = image::open(dir.join("lightmap_00.png")).unwrap();
+    let twin = image::open(dir.join("lightmap_00_rgbe.png")).unwrap();
+    assert_eq!(png.color(), image::ColorType::Rgb8);
+    assert_eq!(twin.color(), image::ColorType::Rgba8);
+    assert_eq!((png.width(), png.height()), (twin.width(), twin.height()));
+    assert_eq!(
+        gltf["extensionsUsed"],
+        serde_json::json!(["LUMATLAS_texture_rgbe", "MOZ_lightmap"])
+    );
+    let texture = &gltf["textures"][materials[0]["extensions"]["MOZ_lightmap"]["index"]
+        .as_u64()
+        .unwrap() as usize];
+    let twin_image = texture["extensions"]["LUMATLAS_texture_rgbe"]["source"]
+        .as_u64()
+        .unwrap() as usize;
+    assert!(gltf["images"][twin_image]["uri"]
+        .as_str()
+        .unwrap()
+        .ends_with("_rgbe.png"));
+}
+
+#[test]
+fn lightmap_linear_writes_no_twin_and_hdr_adds_lightmap_exr_in_lux() {
+    let options = [
+        "--gltf-mode",
+        "lightmap",
+        "--lightmap-encoding",
+        "linear",
+        "--hdr",
+    ];
+    let (dir, report) = bake_ok("cornell", "cornell-lightmap-linear", &options);
+    assert_eq!(report["lightmap"]["encoding"], "linear");
+    assert_eq!(report["lightmap"]["rgbe_files"], serde_json::json!([]));
+    assert!(!dir.join("lightmap_00_rgbe.png").exists());
+    let gltf = read_json(&dir.join("scene.gltf"));
+    assert_eq!(gltf["extensionsUsed"], serde_json::json!(["MOZ_lightmap"]));
+    let png = image::open(dir.join("lightmap_00.png")).unwrap();
+    let scale = report["lightmap"]["scale_lux"].as_f64().unwrap() as f32;
+    let exr = exr::prelude::read_first_rgba_layer_from_file(
+        dir.join("lightmap_00.exr"),
+        |size, _| (size, vec![[0.0f32; 3]; size.area()]),
+        |(size, texels), position, (r, g, b, _): (f32, f32, f32, f32)| {
+            texels[position.y() * size.width() + position.x()] = [r, g, b];
+        },
+    )
+    .unwrap();
+    let (size, texels) = &exr.layer_data.channel_data.pixels;
+    let png = png.to_rgb8();
+    assert_eq!(
+        (size.width() as u32, size.height() as u32),
+        png.dimensions()
+    );
+    let brightest = texels.iter().map(|t| t[0]).fold(0.0f32, f32::max);
+    assert!(brightest >= scale, "{brightest} < {scale}");
+    for (e, p) in texels.iter().zip(png.pixels()).step_by(97) {
+        let byte = (e[1] / scale * 255.0).round().clamp(0.0, 255.0) as u8;
+        assert_eq!(byte, p.0[1]);
+    }
+    let files: Vec<&str> = report["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f.as_str().unwrap())
+        .collect();
+    assert!(files.contains(&"lightmap_00.exr") && files.contains(&"atlas_00.exr"));
 }
 
 #[test]

@@ -29,14 +29,22 @@ pub enum Look<'a> {
     Unlit { atlases: &'a [String] },
     /// `--gltf-mode lightmap`: each part's input material with its base colour texture
     /// (`textures[texture]` names the exported file) on TEXCOORD_0, and the illuminance atlas
-    /// (`lightmaps[atlas]`) on TEXCOORD_1 through `MOZ_lightmap` with `intensity`.
+    /// (`lightmaps[atlas]`) on TEXCOORD_1 through `MOZ_lightmap` with `intensity`; its
+    /// shared-exponent twin `rgbe[atlas]` (when `rgbe` is not empty) on the same texture
+    /// through `LUMATLAS_texture_rgbe`.
     Lightmap {
         scene: &'a Scene,
         textures: &'a [String],
         lightmaps: &'a [String],
+        rgbe: &'a [String],
         intensity: f32,
     },
 }
+
+/// The texture extension naming a lightmap's shared-exponent twin (README, "Lightmap
+/// convention"): `{ "source": image }`, an RGBA PNG of RGBE texels, read instead of the
+/// texture's own 8-bit linear `source` by loaders that know it.
+const RGBE: &str = "LUMATLAS_texture_rgbe";
 
 /// Near plane of the cameras written, metres: 1 cm sees a wall from a step away without
 /// clipping it, and keeps depth precision over a building.
@@ -75,10 +83,13 @@ pub fn document(mesh: &OutputMesh, look: Look, bin_uri: Option<&str>) -> (json::
             generator: Some(concat!("lumatlas ", env!("CARGO_PKG_VERSION")).to_string()),
             ..Default::default()
         },
-        extensions_used: vec![match look {
-            Look::Unlit { .. } => "KHR_materials_unlit".to_string(),
-            Look::Lightmap { .. } => "MOZ_lightmap".to_string(),
-        }],
+        extensions_used: match look {
+            Look::Unlit { .. } => vec!["KHR_materials_unlit".to_string()],
+            Look::Lightmap { rgbe, .. } if !rgbe.is_empty() => {
+                vec![RGBE.to_string(), "MOZ_lightmap".to_string()]
+            }
+            Look::Lightmap { .. } => vec!["MOZ_lightmap".to_string()],
+        },
         ..Default::default()
     };
     let mut bin: Vec<u8> = Vec::new();
@@ -153,6 +164,7 @@ pub fn document(mesh: &OutputMesh, look: Look, bin_uri: Option<&str>) -> (json::
                 scene,
                 textures: files,
                 lightmaps,
+                rgbe,
                 intensity,
             } => {
                 let source = &scene.materials[part
@@ -164,7 +176,27 @@ pub fn document(mesh: &OutputMesh, look: Look, bin_uri: Option<&str>) -> (json::
                     let s = root.push(sampler(wrap(tex.wrap_s), wrap(tex.wrap_t)));
                     info(texture(&mut root, &files[t.texture.0 as usize], s))
                 });
-                let lightmap = texture(&mut root, &lightmaps[part.atlas.0 as usize], clamped);
+                let atlas = part.atlas.0 as usize;
+                let lightmap = texture(&mut root, &lightmaps[atlas], clamped);
+                if let Some(twin) = rgbe.get(atlas) {
+                    if root.textures[lightmap.value()].extensions.is_none() {
+                        let image = root.push(json::Image {
+                            buffer_view: None,
+                            mime_type: Some(json::image::MimeType("image/png".to_string())),
+                            name: None,
+                            uri: Some(twin.clone()),
+                            extensions: None,
+                            extras: Default::default(),
+                        });
+                        let mut others = serde_json::Map::new();
+                        others.insert(
+                            RGBE.to_string(),
+                            serde_json::json!({ "source": image.value() }),
+                        );
+                        root.textures[lightmap.value()].extensions =
+                            Some(json::extensions::texture::Texture { others });
+                    }
+                }
                 let mut others = serde_json::Map::new();
                 others.insert(
                     "MOZ_lightmap".to_string(),
