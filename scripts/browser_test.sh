@@ -10,7 +10,6 @@
 #   SCREENSHOT  where to copy the top of the report as Chromium showed it (the README's picture)
 # Installs Chromium with apt-get (as root) and puppeteer-core into <repo>/.tools/browser.
 set -euo pipefail
-PUPPETEER_CORE_VERSION="26.3.0"
 if [ $# -lt 2 ] || [ $# -gt 3 ]; then
   echo "usage: $0 LUMATLAS OUTDIR [SCREENSHOT.png]" >&2
   exit 2
@@ -21,22 +20,14 @@ outdir="$2"
 screenshot="${3:-}"
 
 . "$ROOT/scripts/install.sh"
-chromium="${CHROMIUM:-/usr/bin/chromium}"
-if [ ! -x "$chromium" ] && ! apt_install browser_test chromium; then
-  echo "browser_test: $chromium not found (apt-get install chromium)" >&2
-  exit 2
-fi
-PREFIX="$ROOT/.tools/browser"
-# puppeteer-core downloads no browser: it drives the system's Chromium.
-npm_install browser_test "$PREFIX" puppeteer-core "$PUPPETEER_CORE_VERSION" || exit 2
+browser_install browser_test || exit 2
 python="$("$ROOT/scripts/python_env.sh")"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 
 # What Chromium shows of a bake's report.
 see() {
-  CHROMIUM="$chromium" BROWSER_PREFIX="$PREFIX" \
-    timeout 600 node "$ROOT/scripts/report_browser.mjs" "$lumatlas" "$1" "$2"
+  timeout 600 node "$ROOT/scripts/report_browser.mjs" "$lumatlas" "$1" "$2"
 }
 see "$outdir" "$work/good"
 # The reference: view3dscene's render at the canvas's size.

@@ -35,3 +35,19 @@ npm_install() {
   fi
   rm -f "$log"
 }
+
+# browser_install WHO: Debian's Chromium (with apt-get, when missing) and npm puppeteer-core into
+# $ROOT/.tools/browser (puppeteer-core downloads no browser: it drives the system's Chromium);
+# exports CHROMIUM and BROWSER_PREFIX for the node scripts. The caller sets ROOT.
+PUPPETEER_CORE_VERSION="26.3.0"
+browser_install() {
+  local who="$1"
+  CHROMIUM="${CHROMIUM:-/usr/bin/chromium}"
+  if [ ! -x "$CHROMIUM" ] && ! apt_install "$who" chromium; then
+    echo "$who: $CHROMIUM not found (apt-get install chromium)" >&2
+    return 2
+  fi
+  BROWSER_PREFIX="$ROOT/.tools/browser"
+  npm_install "$who" "$BROWSER_PREFIX" puppeteer-core "$PUPPETEER_CORE_VERSION" || return 2
+  export CHROMIUM BROWSER_PREFIX
+}

@@ -8,7 +8,6 @@
 # Installs Chromium with apt-get (as root), puppeteer-core into <repo>/.tools/browser and three
 # into <repo>/.tools/three.
 set -euo pipefail
-PUPPETEER_CORE_VERSION="26.3.0"
 # THREE_VERSION=0.185.0 measures another release (README, "Lightmap convention").
 THREE_VERSION="${THREE_VERSION:-0.187.0}"
 if [ $# -ne 2 ]; then
@@ -20,12 +19,7 @@ lumatlas="$1"
 input="$2"
 
 . "$ROOT/scripts/install.sh"
-chromium="${CHROMIUM:-/usr/bin/chromium}"
-if [ ! -x "$chromium" ] && ! apt_install threejs_test chromium; then
-  echo "threejs_test: $chromium not found (apt-get install chromium)" >&2
-  exit 2
-fi
-npm_install threejs_test "$ROOT/.tools/browser" puppeteer-core "$PUPPETEER_CORE_VERSION" || exit 2
+browser_install threejs_test || exit 2
 npm_install threejs_test "$ROOT/.tools/three" three "$THREE_VERSION" || exit 2
 python="$("$ROOT/scripts/python_env.sh")"
 work="$(mktemp -d)"
@@ -33,8 +27,7 @@ trap 'rm -rf "$work"' EXIT
 
 # Renders two bakes (unlit, lightmap) into $3 and judges them with check_three.py's $4...
 see() {
-  CHROMIUM="$chromium" BROWSER_PREFIX="$ROOT/.tools/browser" THREE_PREFIX="$ROOT/.tools/three" \
-    timeout 600 node "$ROOT/scripts/threejs_lightmap.mjs" "$1" "$2" "$3"
+  THREE_PREFIX="$ROOT/.tools/three" timeout 600 node "$ROOT/scripts/threejs_lightmap.mjs" "$1" "$2" "$3"
   shift 3
   "$python" "$ROOT/scripts/check_three.py" "$@"
 }

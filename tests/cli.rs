@@ -27,6 +27,12 @@ fn bake_ok(sample: &str, folder: &str, options: &[&str]) -> (PathBuf, serde_json
     (dir.clone(), read_json(&dir.join("report.json")))
 }
 
+/// report.json's `files`.
+fn files_of(report: &serde_json::Value) -> Vec<&str> {
+    let files = report["files"].as_array().unwrap();
+    files.iter().map(|f| f.as_str().unwrap()).collect()
+}
+
 fn read_json(path: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
 }
@@ -460,12 +466,7 @@ fn lightmap_linear_writes_no_twin_and_hdr_adds_lightmap_exr_in_lux() {
         let byte = (e[1] / scale * 255.0).round().clamp(0.0, 255.0) as u8;
         assert_eq!(byte, p.0[1]);
     }
-    let files: Vec<&str> = report["files"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|f| f.as_str().unwrap())
-        .collect();
+    let files = files_of(&report);
     assert!(files.contains(&"lightmap_00.exr") && files.contains(&"atlas_00.exr"));
 }
 
@@ -764,12 +765,7 @@ fn a_bake_writes_report_html_with_its_pictures_unless_asked_not_to() {
         .filter(|s| s.starts_with("report_worst_"))
         .count();
     assert_eq!(shown.len() - worst_shown, 2 * atlases.len(), "{shown:?}");
-    let files: Vec<&str> = report["files"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|f| f.as_str().unwrap())
-        .collect();
+    let files = files_of(&report);
     for (i, a) in atlases.iter().enumerate() {
         let thumbnail = format!("report_atlas_{i:02}.png");
         let heat = format!("report_error_{i:02}.png");
@@ -834,8 +830,5 @@ fn a_bake_writes_report_html_with_its_pictures_unless_asked_not_to() {
     }
     let (dir, report) = bake_ok("room", "no-html", &["--no-html"]);
     assert!(!dir.join("report.html").exists());
-    let files = report["files"].as_array().unwrap();
-    assert!(files
-        .iter()
-        .all(|f| !f.as_str().unwrap().starts_with("report_")));
+    assert!(files_of(&report).iter().all(|f| !f.starts_with("report_")));
 }
