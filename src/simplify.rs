@@ -5,7 +5,11 @@
 //! buffer. Each chart has its own vertices (see [`crate::output`]), so chart borders are
 //! attribute seams: vertices with equal positions and different identities. meshoptimizer only
 //! collapses a seam vertex along its seam, together with its twin on the other side, so both
-//! sides of a border stay identical — no cracks, no T-junctions. The error limit is absolute, in
+//! sides of a border stay identical — no cracks, no T-junctions. It pairs them by exact position,
+//! while the same point of two input meshes (a floor and a wall, each with its own transform)
+//! may come out a few f32 steps apart: such positions are welded first ([`weld`]), else each
+//! side of that border is simplified on its own and they part (on the room, 27 m of cracks
+//! along the walls' feet and the ceiling). The error limit is absolute, in
 //! metres. Vertices are only removed, never moved, so every remaining vertex keeps the atlas UV
 //! its chart's projection gave it, and the texture maps exactly.
 //!
@@ -16,7 +20,9 @@
 //! must keep the surface within the error limit and the point the texture shows on it within
 //! that share of it.
 
-use glam::DVec2;
+use std::collections::HashMap;
+
+use glam::{DVec2, Vec3};
 
 use crate::charts::{Chart, ChartId};
 use crate::layout::Layout;
@@ -50,6 +56,15 @@ pub fn simplify(
         indices.extend(part.triangles.iter().flatten().map(|&i| i + base));
     }
     first_vertex.push(positions.len() as u32);
+    // Near-equal positions made equal, here and in the parts (so the writers write one point).
+    if weld(&mut positions) > 0 {
+        for (p, part) in mesh.parts.iter_mut().enumerate() {
+            let base = first_vertex[p] as usize;
+            for (j, q) in part.positions.iter_mut().enumerate() {
+                *q = Vec3::from_array(positions[base + j]);
+            }
+        }
+    }
 
     // Step 2 - simplify as far as the error allows.
     let adapter = meshopt::VertexDataAdapter::new(meshopt::typed_to_bytes(&positions), 12, 0)
@@ -140,6 +155,64 @@ pub fn simplify(
         part.source_uvs = source_uvs;
     }
     mesh.parts.retain(|p| !p.triangles.is_empty());
+}
+
+/// Moves every position within a few f32 steps of an earlier one onto it, so that meshoptimizer
+/// sees one point (module documentation); returns how many moved. "A few steps" is 4 steps of
+/// the largest coordinate (`max |c| × 2^-21`), and at least 1 µm: far below any feature a bake
+/// keeps, far above the rounding of one point through two transforms.
+fn weld(positions: &mut [[f32; 3]]) -> usize {
+    let largest = positions.iter().flatten().fold(0f32, |m, c| m.max(c.abs()));
+    let tol = (largest * 2f32.powi(-21)).max(1e-6);
+    // Cells 8 tolerances wide: a point's neighbours within tol are in its cell, or in the next
+    // one along an axis where it lies within tol of the cell's side.
+    let cell_size = 8.0 * tol;
+    // Per cell its first point, then each point's next in its cell (u32::MAX ends).
+    let mut first: HashMap<[i64; 3], u32> = HashMap::new();
+    let mut next = vec![u32::MAX; positions.len()];
+    let mut moved = 0;
+    for i in 0..positions.len() {
+        let p = positions[i];
+        let cell = p.map(|c| (c / cell_size).floor() as i64);
+        let range = |k: usize| {
+            let offset = p[k] - cell[k] as f32 * cell_size;
+            let lo = if offset <= tol { -1 } else { 0 };
+            let hi = if offset >= cell_size - tol { 1 } else { 0 };
+            lo..=hi
+        };
+        let near = |q: &[f32; 3]| (0..3).all(|k| (q[k] - p[k]).abs() <= tol);
+        let mut found = None;
+        'search: for dx in range(0) {
+            for dy in range(1) {
+                for dz in range(2) {
+                    let key = [cell[0] + dx, cell[1] + dy, cell[2] + dz];
+                    let mut r = first.get(&key).copied().unwrap_or(u32::MAX);
+                    while r != u32::MAX {
+                        if near(&positions[r as usize]) {
+                            found = Some(r);
+                            break 'search;
+                        }
+                        r = next[r as usize];
+                    }
+                }
+            }
+        }
+        match found {
+            Some(r) => {
+                // By bits: meshoptimizer tells -0.0 from 0.0.
+                if positions[r as usize].map(f32::to_bits) != p.map(f32::to_bits) {
+                    positions[i] = positions[r as usize];
+                    moved += 1;
+                }
+            }
+            None => {
+                if let Some(head) = first.insert(cell, i as u32) {
+                    next[i] = head;
+                }
+            }
+        }
+    }
+    moved
 }
 
 /// Each vertex's chart coordinates (metres, from its atlas UV; charts without `uvs` give 0, as
@@ -254,6 +327,47 @@ mod tests {
             })
             .sum();
         assert!((area - 2.0).abs() < 1e-4, "{area}");
+    }
+
+    /// The room's floor and walls: the second chart's border points are the first's a few f32
+    /// steps off (two input meshes, two transforms), and the second chart is curved, so it must
+    /// keep its border vertices where the flat first one alone would drop them.
+    #[test]
+    fn border_points_a_few_steps_apart_are_welded_and_stay_identical() {
+        let mut mesh = two_grids(16);
+        for p in &mut mesh.parts[1].positions {
+            let (u, v) = (p.x - 1.0, -p.z);
+            p.y = 0.02 * (u * 12.0).sin() * (v * 12.0).sin();
+            if u == 0.0 {
+                p.x = f32::from_bits(1f32.to_bits() + 3);
+            }
+        }
+        simplify(&mut mesh, 0.001, None);
+        let border = |part: &Part| {
+            let mut points: Vec<[u32; 3]> = part
+                .triangles
+                .iter()
+                .flatten()
+                .map(|&v| part.positions[v as usize])
+                .filter(|p| (p.x - 1.0).abs() < 1e-5)
+                .map(|p| p.to_array().map(f32::to_bits))
+                .collect();
+            points.sort();
+            points.dedup();
+            points
+        };
+        // The same border vertices, bit for bit, and more than the corners.
+        assert_eq!(border(&mesh.parts[0]), border(&mesh.parts[1]));
+        assert!(border(&mesh.parts[0]).len() > 2);
+    }
+
+    #[test]
+    fn weld_moves_only_points_within_a_few_steps() {
+        let near = f32::from_bits(2.7f32.to_bits() + 4);
+        let mut points = [[2.7, 0.0, 4.0], [near, 0.0, 4.0], [2.7, 0.0, 4.00001]];
+        assert_eq!(weld(&mut points), 1);
+        assert_eq!(points[1], points[0]);
+        assert_eq!(points[2], [2.7, 0.0, 4.00001]);
     }
 
     #[test]
