@@ -8,8 +8,10 @@
 //! sides of a border stay identical — no cracks, no T-junctions. It pairs them by exact position,
 //! while the same point of two input meshes (a floor and a wall, each with its own transform)
 //! may come out a few f32 steps apart: such positions are welded first ([`weld`]), else each
-//! side of that border is simplified on its own and they part (on the room, 27 m of cracks
-//! along the walls' feet and the ceiling). The error limit is absolute, in
+//! side of that border is simplified on its own and they part (on the room, 27 m of open edges
+//! where the input is closed). Where the input has T-junctions (a point of one mesh on an edge
+//! of another, [`close_t_junctions`]) the edge is cut at the point first, so that those
+//! borders are seams too. The error limit is absolute, in
 //! metres. Vertices are only removed, never moved, so every remaining vertex keeps the atlas UV
 //! its chart's projection gave it, and the texture maps exactly.
 //!
@@ -20,9 +22,10 @@
 //! must keep the surface within the error limit and the point the texture shows on it within
 //! that share of it.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 
 use glam::{DVec2, Vec3};
+use rayon::prelude::*;
 
 use crate::charts::{Chart, ChartId};
 use crate::layout::Layout;
@@ -45,7 +48,11 @@ pub fn simplify(
     if max_error_m <= 0.0 || mesh.parts.is_empty() {
         return;
     }
-    // Step 1 - one vertex and index buffer over all parts.
+    // Step 1 - one point where the input has one: positions a few f32 steps apart welded (in
+    // the parts, so the writers write one point), T-junctions closed; then one vertex and
+    // index buffer over all parts.
+    let tol = weld_parts(mesh);
+    close_t_junctions(mesh, tol);
     let mut positions: Vec<[f32; 3]> = Vec::new();
     let mut indices: Vec<u32> = Vec::new();
     let mut first_vertex = Vec::with_capacity(mesh.parts.len() + 1);
@@ -56,15 +63,6 @@ pub fn simplify(
         indices.extend(part.triangles.iter().flatten().map(|&i| i + base));
     }
     first_vertex.push(positions.len() as u32);
-    // Near-equal positions made equal, here and in the parts (so the writers write one point).
-    if weld(&mut positions) > 0 {
-        for (p, part) in mesh.parts.iter_mut().enumerate() {
-            let base = first_vertex[p] as usize;
-            for (j, q) in part.positions.iter_mut().enumerate() {
-                *q = Vec3::from_array(positions[base + j]);
-            }
-        }
-    }
 
     // Step 2 - simplify as far as the error allows.
     let adapter = meshopt::VertexDataAdapter::new(meshopt::typed_to_bytes(&positions), 12, 0)
@@ -157,15 +155,34 @@ pub fn simplify(
     mesh.parts.retain(|p| !p.triangles.is_empty());
 }
 
-/// Moves every position within a few f32 steps of an earlier one onto it, so that meshoptimizer
-/// sees one point (module documentation); returns how many moved. "A few steps" is 4 steps of
-/// the largest coordinate (`max |c| × 2^-21`), and at least 1 µm: far below any feature a bake
-/// keeps, far above the rounding of one point through two transforms.
-fn weld(positions: &mut [[f32; 3]]) -> usize {
+/// [`weld`] over all parts' positions, written back into the parts; returns the tolerance.
+fn weld_parts(mesh: &mut OutputMesh) -> f32 {
+    let mut positions: Vec<[f32; 3]> = mesh
+        .parts
+        .iter()
+        .flat_map(|p| p.positions.iter().map(|q| q.to_array()))
+        .collect();
+    let tol = tolerance(&positions);
+    if weld(&mut positions, tol) > 0 {
+        let mut welded = positions.into_iter();
+        for q in mesh.parts.iter_mut().flat_map(|p| p.positions.iter_mut()) {
+            *q = Vec3::from_array(welded.next().expect("one position per vertex"));
+        }
+    }
+    tol
+}
+
+/// How close two positions must be to be one point: 4 f32 steps of the largest coordinate
+/// (`max |c| × 2^-21`), and at least 1 µm — far below any feature a bake keeps, far above the
+/// rounding of one point through two transforms.
+fn tolerance(positions: &[[f32; 3]]) -> f32 {
     let largest = positions.iter().flatten().fold(0f32, |m, c| m.max(c.abs()));
-    let tol = (largest * 2f32.powi(-21)).max(1e-6);
-    // Cells 8 tolerances wide: a point's neighbours within tol are in its cell, or in the next
-    // one along an axis where it lies within tol of the cell's side.
+    (largest * 2f32.powi(-21)).max(1e-6)
+}
+
+/// Moves every position within `tol` (per axis) of an earlier one onto it, so that
+/// meshoptimizer sees one point (module documentation); returns how many moved.
+fn weld(positions: &mut [[f32; 3]], tol: f32) -> usize {
     let cell_size = 8.0 * tol;
     // Per cell its first point, then each point's next in its cell (u32::MAX ends).
     let mut first: HashMap<[i64; 3], u32> = HashMap::new();
@@ -213,6 +230,192 @@ fn weld(positions: &mut [[f32; 3]]) -> usize {
         }
     }
     moved
+}
+
+/// Longest walk along one open edge, in grid cells: a longer edge is left as it is, so that no
+/// file makes this step unbounded.
+const MAX_EDGE_CELLS: usize = 4096;
+
+/// Splits every triangle edge that has another chart's point on it (a T-junction: the input's
+/// ceiling meshed apart from its walls, a wall's top edge passing ceiling vertices) at those
+/// points, so that both sides share them and meshoptimizer keeps the border closed, where a
+/// viewer would show a dotted crack. Only open edges (one triangle, in position space) can have
+/// one. The new vertices take the point's position exactly and their chart's coordinates along
+/// the edge (linear there for every chart). Returns how many were inserted.
+fn close_t_junctions(mesh: &mut OutputMesh, tol: f32) -> usize {
+    // Points by exact position.
+    let mut ids: HashMap<[u32; 3], u32> = HashMap::new();
+    let mut points: Vec<Vec3> = Vec::new();
+    let point_of: Vec<Vec<u32>> = mesh
+        .parts
+        .iter()
+        .map(|part| {
+            part.positions
+                .iter()
+                .map(|p| {
+                    *ids.entry(p.to_array().map(f32::to_bits))
+                        .or_insert_with(|| {
+                            points.push(*p);
+                            (points.len() - 1) as u32
+                        })
+                })
+                .collect()
+        })
+        .collect();
+    drop(ids);
+    // Every edge by its two points (undirected), with where it is: (key, triangle, part << 2 |
+    // side); an edge alone under its key is open.
+    let mut edges: Vec<(u64, u32, u32)> = Vec::new();
+    for (p, part) in mesh.parts.iter().enumerate() {
+        for (t, tri) in part.triangles.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (
+                    point_of[p][tri[k] as usize],
+                    point_of[p][tri[(k + 1) % 3] as usize],
+                );
+                let key = (a.min(b) as u64) << 32 | a.max(b) as u64;
+                edges.push((key, t as u32, (p as u32) << 2 | k as u32));
+            }
+        }
+    }
+    edges.par_sort_unstable_by_key(|e| e.0);
+    let mut open = Vec::new();
+    let mut i = 0;
+    while i < edges.len() {
+        let mut j = i + 1;
+        while j < edges.len() && edges[j].0 == edges[i].0 {
+            j += 1;
+        }
+        if j == i + 1 {
+            open.push((edges[i].1, edges[i].2));
+        }
+        i = j;
+    }
+    drop(edges);
+    if open.is_empty() {
+        return 0;
+    }
+    let ends = |&(t, pk): &(u32, u32)| {
+        let (p, k) = ((pk >> 2) as usize, (pk & 3) as usize);
+        let tri = mesh.parts[p].triangles[t as usize];
+        (
+            point_of[p][tri[k] as usize],
+            point_of[p][tri[(k + 1) % 3] as usize],
+        )
+    };
+    // The open edges' points in a grid of cells as long as the median open edge.
+    let mut lengths: Vec<f32> = open
+        .iter()
+        .map(|e| {
+            let (a, b) = ends(e);
+            (points[b as usize] - points[a as usize]).length()
+        })
+        .collect();
+    let middle = lengths.len() / 2;
+    let h = lengths
+        .select_nth_unstable_by(middle, f32::total_cmp)
+        .1
+        .max(8.0 * tol);
+    let cell_of = |p: Vec3| (p / h).floor().to_array().map(|c| c as i64);
+    let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
+    let mut on_open: Vec<u32> = open
+        .iter()
+        .flat_map(|e| <[u32; 2]>::from(ends(e)))
+        .collect();
+    on_open.sort_unstable();
+    on_open.dedup();
+    for &q in &on_open {
+        grid.entry(cell_of(points[q as usize])).or_default().push(q);
+    }
+    // Per open edge, the points strictly inside it, in order from its first end.
+    let mut splits: HashMap<(u32, u32), [Vec<u32>; 3]> = HashMap::new();
+    let mut inserted = 0;
+    let mut cells: Vec<[i64; 3]> = Vec::new();
+    for e in &open {
+        let (a, b) = ends(e);
+        let (pa, pb) = (points[a as usize], points[b as usize]);
+        let ab = pb - pa;
+        let length = ab.length();
+        let steps = (2.0 * length / h).ceil() as usize;
+        if length <= 2.0 * tol || steps > MAX_EDGE_CELLS {
+            continue;
+        }
+        cells.clear();
+        for s in 0..=steps {
+            let c = cell_of(pa + ab * (s as f32 / steps as f32));
+            for d in 0..27i64 {
+                cells.push([c[0] + d % 3 - 1, c[1] + d / 3 % 3 - 1, c[2] + d / 9 - 1]);
+            }
+        }
+        cells.sort_unstable();
+        cells.dedup();
+        let mut found: Vec<(f32, u32)> = Vec::new();
+        for q in cells.iter().filter_map(|c| grid.get(c)).flatten() {
+            if *q == a || *q == b {
+                continue;
+            }
+            let d = points[*q as usize] - pa;
+            let t = d.dot(ab) / (length * length);
+            if t * length > tol && (1.0 - t) * length > tol && (d - ab * t).length() <= tol {
+                found.push((t, *q));
+            }
+        }
+        if found.is_empty() {
+            continue;
+        }
+        found.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        found.dedup_by_key(|f| f.1);
+        inserted += found.len();
+        let (t, pk) = *e;
+        splits.entry((pk >> 2, t)).or_default()[(pk & 3) as usize] =
+            found.into_iter().map(|f| f.1).collect();
+    }
+    // Each split triangle's new vertices, then the triangle cut at them.
+    for ((p, t), sides) in splits.into_iter().collect::<BTreeMap<_, _>>() {
+        let part = &mut mesh.parts[p as usize];
+        let tri = part.triangles[t as usize];
+        let mut pending: [Vec<u32>; 3] = Default::default();
+        for k in 0..3 {
+            let (a, b) = (tri[k] as usize, tri[(k + 1) % 3] as usize);
+            let (pa, ab) = (part.positions[a], part.positions[b] - part.positions[a]);
+            for &q in &sides[k] {
+                let at = points[q as usize];
+                let s = ((at - pa).dot(ab) / ab.length_squared()).clamp(0.0, 1.0);
+                part.positions.push(at);
+                part.uvs.push(part.uvs[a].lerp(part.uvs[b], s));
+                if !part.source_uvs.is_empty() {
+                    let source = part.source_uvs[a].lerp(part.source_uvs[b], s);
+                    part.source_uvs.push(source);
+                }
+                pending[k].push((part.positions.len() - 1) as u32);
+            }
+        }
+        let mut cut = Vec::new();
+        split(tri, pending, &mut cut);
+        let chart = part.triangle_charts[t as usize];
+        part.triangles[t as usize] = cut[0];
+        for &c in &cut[1..] {
+            part.triangles.push(c);
+            part.triangle_charts.push(chart);
+        }
+    }
+    inserted
+}
+
+/// `tri` cut at the vertices `pending[k]` holds on its side k (from `tri[k]` to `tri[k + 1]`, in
+/// order), into `out`.
+fn split(tri: [u32; 3], mut pending: [Vec<u32>; 3], out: &mut Vec<[u32; 3]>) {
+    let Some(k) = (0..3).find(|&k| !pending[k].is_empty()) else {
+        out.push(tri);
+        return;
+    };
+    let (a, b, c) = (tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]);
+    let rest = pending[k].split_off(1);
+    let m = pending[k][0];
+    let [after_b, after_c] = [(k + 1) % 3, (k + 2) % 3].map(|j| std::mem::take(&mut pending[j]));
+    // [a, m, c] keeps side c→a; [m, b, c] keeps m→b and b→c.
+    split([a, m, c], [Vec::new(), Vec::new(), after_c], out);
+    split([m, b, c], [rest, after_b, Vec::new()], out);
 }
 
 /// Each vertex's chart coordinates (metres, from its atlas UV; charts without `uvs` give 0, as
@@ -365,9 +568,58 @@ mod tests {
     fn weld_moves_only_points_within_a_few_steps() {
         let near = f32::from_bits(2.7f32.to_bits() + 4);
         let mut points = [[2.7, 0.0, 4.0], [near, 0.0, 4.0], [2.7, 0.0, 4.00001]];
-        assert_eq!(weld(&mut points), 1);
+        let tol = tolerance(&points);
+        assert_eq!(weld(&mut points, tol), 1);
         assert_eq!(points[1], points[0]);
         assert_eq!(points[2], [2.7, 0.0, 4.00001]);
+    }
+
+    /// A wall's top edge passing a ceiling vertex: the edge is cut there, the new vertex at the
+    /// ceiling vertex's very position, with the wall chart's UV halfway along the edge.
+    #[test]
+    fn an_edge_with_another_charts_point_on_it_is_cut_there() {
+        let part = |positions: Vec<Vec3>, triangles: Vec<[u32; 3]>, chart: u32| Part {
+            atlas: AtlasId(chart),
+            double_sided: false,
+            material: None,
+            uvs: positions.iter().map(|p| Vec2::new(p.x, p.z)).collect(),
+            positions,
+            source_uvs: Vec::new(),
+            triangle_charts: vec![ChartId(chart); triangles.len()],
+            triangles,
+        };
+        let v = |x: f32, z: f32| Vec3::new(x, 0.0, z);
+        // Ceiling: two triangles on z ≥ 0 with a vertex at (0.5, 0); wall: one on z ≤ 0.
+        let ceiling = part(
+            vec![v(0.0, 0.0), v(0.5, 0.0), v(1.0, 0.0), v(0.5, 1.0)],
+            vec![[0, 3, 1], [1, 3, 2]],
+            0,
+        );
+        let wall = part(
+            vec![v(0.0, 0.0), v(0.5, -1.0), v(1.0, 0.0)],
+            vec![[0, 1, 2]],
+            1,
+        );
+        let mut mesh = OutputMesh {
+            origin: DVec3::ZERO,
+            parts: vec![ceiling, wall],
+            views: Vec::new(),
+        };
+        assert_eq!(close_t_junctions(&mut mesh, 1e-6), 1);
+        let wall = &mesh.parts[1];
+        assert_eq!(wall.triangles.len(), 2);
+        assert_eq!(wall.positions[3], v(0.5, 0.0));
+        assert_eq!(wall.uvs[3], Vec2::new(0.5, 0.0));
+        // Both halves keep the wall's orientation and its area.
+        let area = |t: &[u32; 3]| {
+            let [a, b, c] = t.map(|i| wall.positions[i as usize]);
+            (b - a).cross(c - a).y
+        };
+        assert!(wall.triangles.iter().all(|t| area(t) > 0.0) == (area(&[0, 1, 2]) > 0.0));
+        let total: f32 = wall.triangles.iter().map(area).sum();
+        assert!((total - area(&[0, 1, 2])).abs() < 1e-6);
+        // Nothing left to cut.
+        assert_eq!(close_t_junctions(&mut mesh, 1e-6), 0);
     }
 
     #[test]
