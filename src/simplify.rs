@@ -243,41 +243,65 @@ const MAX_EDGE_CELLS: usize = 4096;
 /// one. The new vertices take the point's position exactly and their chart's coordinates along
 /// the edge (linear there for every chart). Returns how many were inserted.
 fn close_t_junctions(mesh: &mut OutputMesh, tol: f32) -> usize {
-    // Points by exact position.
-    let mut ids: HashMap<[u32; 3], u32> = HashMap::new();
-    let mut points: Vec<Vec3> = Vec::new();
-    let point_of: Vec<Vec<u32>> = mesh
-        .parts
-        .iter()
-        .map(|part| {
-            part.positions
-                .iter()
-                .map(|p| {
-                    *ids.entry(p.to_array().map(f32::to_bits))
-                        .or_insert_with(|| {
-                            points.push(*p);
-                            (points.len() - 1) as u32
-                        })
-                })
-                .collect()
-        })
-        .collect();
-    drop(ids);
-    // Every edge by its two points (undirected), with where it is: (key, triangle, part << 2 |
-    // side); an edge alone under its key is open.
-    let mut edges: Vec<(u64, u32, u32)> = Vec::new();
+    // A chart's own edges pair up inside it, by vertex: only the rest, its border edges, can
+    // be open, and they are few, so the memory of this step follows the charts' perimeters.
+    // (A chart's triangles come in one run per part; were one in two runs, the edges between
+    // them would pair up below, by position.)
+    let mut border: Vec<(u32, u32)> = Vec::new(); // (triangle, part << 2 | side)
+    let mut inside: HashMap<(u32, u32), u32> = HashMap::new();
     for (p, part) in mesh.parts.iter().enumerate() {
-        for (t, tri) in part.triangles.iter().enumerate() {
-            for k in 0..3 {
-                let (a, b) = (
-                    point_of[p][tri[k] as usize],
-                    point_of[p][tri[(k + 1) % 3] as usize],
-                );
-                let key = (a.min(b) as u64) << 32 | a.max(b) as u64;
-                edges.push((key, t as u32, (p as u32) << 2 | k as u32));
+        let mut start = 0;
+        while start < part.triangles.len() {
+            let chart = part.triangle_charts[start];
+            let mut end = start + 1;
+            while end < part.triangles.len() && part.triangle_charts[end] == chart {
+                end += 1;
             }
+            inside.clear();
+            for t in start..end {
+                let tri = part.triangles[t];
+                for k in 0..3 {
+                    let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                    *inside.entry((a.min(b), a.max(b))).or_default() += 1;
+                }
+            }
+            for t in start..end {
+                let tri = part.triangles[t];
+                for k in 0..3 {
+                    let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                    if inside[&(a.min(b), a.max(b))] == 1 {
+                        border.push((t as u32, (p as u32) << 2 | k as u32));
+                    }
+                }
+            }
+            start = end;
         }
     }
+    drop(inside);
+    // The border edges' ends as points, by exact position.
+    let mut ids: HashMap<[u32; 3], u32> = HashMap::new();
+    let mut points: Vec<Vec3> = Vec::new();
+    let mut point = |p: Vec3| {
+        *ids.entry(p.to_array().map(f32::to_bits))
+            .or_insert_with(|| {
+                points.push(p);
+                (points.len() - 1) as u32
+            })
+    };
+    let mut edges: Vec<(u64, u32, u32, u32, u32)> = border
+        .iter()
+        .map(|&(t, pk)| {
+            let part = &mesh.parts[(pk >> 2) as usize];
+            let tri = part.triangles[t as usize];
+            let k = (pk & 3) as usize;
+            let a = point(part.positions[tri[k] as usize]);
+            let b = point(part.positions[tri[(k + 1) % 3] as usize]);
+            ((a.min(b) as u64) << 32 | a.max(b) as u64, t, pk, a, b)
+        })
+        .collect();
+    drop((border, ids));
+    // A border edge alone under its two points (undirected) is open: (triangle, part << 2 |
+    // side, first point, second point along the triangle's side).
     edges.par_sort_unstable_by_key(|e| e.0);
     let mut open = Vec::new();
     let mut i = 0;
@@ -287,7 +311,8 @@ fn close_t_junctions(mesh: &mut OutputMesh, tol: f32) -> usize {
             j += 1;
         }
         if j == i + 1 {
-            open.push((edges[i].1, edges[i].2));
+            let (_, t, pk, a, b) = edges[i];
+            open.push((t, pk, a, b));
         }
         i = j;
     }
@@ -295,14 +320,7 @@ fn close_t_junctions(mesh: &mut OutputMesh, tol: f32) -> usize {
     if open.is_empty() {
         return 0;
     }
-    let ends = |&(t, pk): &(u32, u32)| {
-        let (p, k) = ((pk >> 2) as usize, (pk & 3) as usize);
-        let tri = mesh.parts[p].triangles[t as usize];
-        (
-            point_of[p][tri[k] as usize],
-            point_of[p][tri[(k + 1) % 3] as usize],
-        )
-    };
+    let ends = |&(_, _, a, b): &(u32, u32, u32, u32)| (a, b);
     // The open edges' points in a grid of cells as long as the median open edge.
     let mut lengths: Vec<f32> = open
         .iter()
@@ -366,7 +384,7 @@ fn close_t_junctions(mesh: &mut OutputMesh, tol: f32) -> usize {
         found.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
         found.dedup_by_key(|f| f.1);
         inserted += found.len();
-        let (t, pk) = *e;
+        let (t, pk, _, _) = *e;
         splits.entry((pk >> 2, t)).or_default()[(pk & 3) as usize] =
             found.into_iter().map(|f| f.1).collect();
     }
