@@ -320,14 +320,10 @@ fn close_t_junctions(mesh: &mut OutputMesh, tol: f32) -> usize {
     if open.is_empty() {
         return 0;
     }
-    let ends = |&(_, _, a, b): &(u32, u32, u32, u32)| (a, b);
     // The open edges' points in a grid of cells as long as the median open edge.
     let mut lengths: Vec<f32> = open
         .iter()
-        .map(|e| {
-            let (a, b) = ends(e);
-            (points[b as usize] - points[a as usize]).length()
-        })
+        .map(|&(_, _, a, b)| (points[b as usize] - points[a as usize]).length())
         .collect();
     let middle = lengths.len() / 2;
     let h = lengths
@@ -336,21 +332,18 @@ fn close_t_junctions(mesh: &mut OutputMesh, tol: f32) -> usize {
         .max(8.0 * tol);
     let cell_of = |p: Vec3| (p / h).floor().to_array().map(|c| c as i64);
     let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
-    let mut on_open: Vec<u32> = open
-        .iter()
-        .flat_map(|e| <[u32; 2]>::from(ends(e)))
-        .collect();
+    let mut on_open: Vec<u32> = open.iter().flat_map(|&(_, _, a, b)| [a, b]).collect();
     on_open.sort_unstable();
     on_open.dedup();
     for &q in &on_open {
         grid.entry(cell_of(points[q as usize])).or_default().push(q);
     }
-    // Per open edge, the points strictly inside it, in order from its first end.
-    let mut splits: HashMap<(u32, u32), [Vec<u32>; 3]> = HashMap::new();
+    // Per open edge, the points strictly inside it with where they are along it (0 at its
+    // first end, 1 at its second), in order.
+    let mut splits: HashMap<(u32, u32), Cuts> = HashMap::new();
     let mut inserted = 0;
     let mut cells: Vec<[i64; 3]> = Vec::new();
-    for e in &open {
-        let (a, b) = ends(e);
+    for &(triangle, pk, a, b) in &open {
         let (pa, pb) = (points[a as usize], points[b as usize]);
         let ab = pb - pa;
         let length = ab.length();
@@ -384,9 +377,7 @@ fn close_t_junctions(mesh: &mut OutputMesh, tol: f32) -> usize {
         found.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
         found.dedup_by_key(|f| f.1);
         inserted += found.len();
-        let (t, pk, _, _) = *e;
-        splits.entry((pk >> 2, t)).or_default()[(pk & 3) as usize] =
-            found.into_iter().map(|f| f.1).collect();
+        splits.entry((pk >> 2, triangle)).or_default()[(pk & 3) as usize] = found;
     }
     // Each split triangle's new vertices, then the triangle cut at them.
     for ((p, t), sides) in splits.into_iter().collect::<BTreeMap<_, _>>() {
@@ -394,12 +385,10 @@ fn close_t_junctions(mesh: &mut OutputMesh, tol: f32) -> usize {
         let tri = part.triangles[t as usize];
         let mut pending: [Vec<u32>; 3] = Default::default();
         for k in 0..3 {
+            // The side runs from the open edge's first point to its second, so `s` is along it.
             let (a, b) = (tri[k] as usize, tri[(k + 1) % 3] as usize);
-            let (pa, ab) = (part.positions[a], part.positions[b] - part.positions[a]);
-            for &q in &sides[k] {
-                let at = points[q as usize];
-                let s = ((at - pa).dot(ab) / ab.length_squared()).clamp(0.0, 1.0);
-                part.positions.push(at);
+            for &(s, q) in &sides[k] {
+                part.positions.push(points[q as usize]);
                 part.uvs.push(part.uvs[a].lerp(part.uvs[b], s));
                 if !part.source_uvs.is_empty() {
                     let source = part.source_uvs[a].lerp(part.source_uvs[b], s);
@@ -419,6 +408,10 @@ fn close_t_junctions(mesh: &mut OutputMesh, tol: f32) -> usize {
     }
     inserted
 }
+
+/// Per side of a triangle, the points to cut it at (point ids), each with where it is along the
+/// side, in order.
+type Cuts = [Vec<(f32, u32)>; 3];
 
 /// `tri` cut at the vertices `pending[k]` holds on its side k (from `tri[k]` to `tri[k + 1]`, in
 /// order), into `out`.
