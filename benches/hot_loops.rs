@@ -134,7 +134,7 @@ fn stages(c: &mut Criterion) {
     let mut group = quick(c, "compress", 2);
     group.throughput(Throughput::Elements(room.frames[chart].texels()));
     group.bench_function("curves", |b| {
-        b.iter(|| black_box(lumatlas::compress::curves(&texture, min_size)))
+        b.iter(|| black_box(lumatlas::compress::curves(&texture)))
     });
     group.finish();
 

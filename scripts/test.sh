@@ -26,8 +26,10 @@ cargo run --release --quiet -- sample cabin --triangles 100000 -o "$cabin"
 # The same sample as .gltf + .bin.
 split="$(dirname "$cabin")/cornell.gltf"
 cargo run --release --quiet -- sample cornell -o "$split"
+classroom="$(dirname "$cabin")/classroom.glb"
+cargo run --release --quiet -- sample classroom -o "$classroom"
 scripts/validate_gltf.sh --max-warnings 0 samples/cornell.glb samples/room.glb samples/gallery.glb \
-  "$cabin" "$split"
+  "$cabin" "$split" "$classroom"
 echo "== bake the room; validate its glTF in both modes; render its VRML in view3dscene"
 out="$(mktemp -d)"
 cargo run --release --quiet -- bake samples/room.glb -o "$out"

@@ -118,21 +118,34 @@ fn refinements(texel_m: f64, finest_m: f64) -> i32 {
         .unwrap_or(0)
 }
 
-/// The levels of one axis, in halvings: from the finest refinement to the coarsest halving,
-/// then the level that takes the side to exactly its floor (`min_size`, or the side itself),
-/// as the paper's common scale may.
+/// Whole halvings of `side` that keep it at least `min_size` (or the side itself, if smaller),
+/// of the `measured` ones: the curves measure every axis down to one texel, the sides chosen
+/// stop at the minimum.
+pub fn allowed_halvings(measured: u32, side: u32, min_size: u32) -> u32 {
+    let floor = min_size.min(side).max(1);
+    (0..=measured)
+        .take_while(|&k| side.div_ceil(1 << k.min(31)) >= floor)
+        .last()
+        .unwrap_or(0)
+}
+
+/// The levels of one axis, in halvings: from the finest refinement to the coarsest halving
+/// allowed, then the level that takes the side to exactly its floor (`min_size`, or the side
+/// itself), as the paper's common scale may.
 fn axis_levels(
     texel_m: f64,
     finest_m: f64,
-    halvings: u32,
+    measured: u32,
     side: u32,
     min_size: u32,
 ) -> impl Iterator<Item = f64> + Clone {
     let n = STEPS_PER_LEVEL;
     let floor_level = (side as f64 / min_size.min(side).max(1) as f64).log2();
-    let steps =
-        (-refinements(texel_m, finest_m)..=halvings as i32 * n).map(move |k| k as f64 / n as f64);
-    let last = halvings as f64;
+    let halvings = allowed_halvings(measured, side, min_size);
+    // Half-steps past the last whole halving would take the side below its floor.
+    let last_step = (halvings as i32 * n).min((floor_level * n as f64 + 1e-9).floor() as i32);
+    let steps = (-refinements(texel_m, finest_m)..=last_step).map(move |k| k as f64 / n as f64);
+    let last = last_step as f64 / n as f64;
     steps.chain((floor_level > last + 1e-9).then_some(floor_level))
 }
 
@@ -170,7 +183,10 @@ pub fn levels(c: &Candidate, budget: &Budget) -> Vec<Level> {
     }
     if all.is_empty() {
         // Larger than an atlas at every level (stage 2 tiles such charts): its coarsest level.
-        let (kx, ky) = (c.curves.x.levels() as f64, c.curves.y.levels() as f64);
+        let (kx, ky) = (
+            allowed_halvings(c.curves.x.levels(), w, m) as f64,
+            allowed_halvings(c.curves.y.levels(), h, m) as f64,
+        );
         let (sw, sh) = (side(w, kx) as u32, side(h, ky) as u32);
         return vec![Level {
             kx,
@@ -325,6 +341,7 @@ mod tests {
         let axis = AxisCurve {
             detail: detail.to_vec(),
             max: max.to_vec(),
+            own: None,
         };
         ErrorCurves {
             width: side,

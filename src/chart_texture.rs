@@ -196,6 +196,123 @@ pub struct ChartTexture {
     /// Display values, sRGB-encoded 0–255; uncovered texels hold zero.
     pub texels: Vec<Vec3>,
     pub covered: Vec<bool>,
+    /// How far the texture itself is from the exact surface, read off its own samples (`None`
+    /// with one sample per texel, which cannot tell).
+    pub own_error: Option<OwnError>,
+}
+
+/// The error of a stage-2 texture itself, split by axis: what its jittered samples vary about
+/// the texel's value beyond what a bilinear lookup between texel centres follows. Stage 3's
+/// curves start from it, so a chart whose detail stage 2 already blurs (a ridge narrower than a
+/// texel) is not taken for exact.
+///
+/// Per covered texel, the samples' grey display values d (the display of the mean of the three
+/// channels: one table lookup a sample, where three added half of stage 2's time) are compared with the plane m + g · δ through their mean m, with the gradient g of
+/// the texel means of its neighbours (central differences; δ the sample's offset from the
+/// texel's centre): a ramp, which the lookup reproduces, costs nothing; a ridge or edge inside
+/// the texel costs what it departs from that plane. Partly covered texels, whose samples are not
+/// the full set, are compared with their mean alone. The squared departure is split between the
+/// axes by how far the texel's mean is from its neighbours' along each (a texel's own samples
+/// cannot tell: each axis sees them all at distinct positions); evenly where both agree.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct OwnError {
+    /// Mean squared error along x (u) and y (v), display levels² per channel, averaged over the
+    /// covered texels; the two add up to the texture's.
+    pub mse: [f64; 2],
+    /// The largest texel error along each axis, display levels: the root mean square of a
+    /// texel's samples' departure times the axis's share, as the curves' `max` measures a texel
+    /// (a texel's mean against the lookup), not a single sample.
+    pub max: [f32; 2],
+}
+
+/// Per texel, the moments of its samples' grey display values that [`OwnError`] needs:
+/// Σd, Σd², Σd·δx, Σd·δy.
+#[derive(Clone, Copy, Default)]
+struct Moments {
+    sum: f64,
+    squares: f64,
+    x: f32,
+    y: f32,
+}
+
+impl OwnError {
+    /// From each texel's sample count and moments; `offsets` is the full sample set.
+    fn measure(
+        (w, h): (usize, usize),
+        count: &[u32],
+        moments: &[Moments],
+        offsets: &[DVec2],
+    ) -> Option<OwnError> {
+        let n_full = offsets.len() as u32;
+        if n_full < 2 {
+            return None;
+        }
+        // The full set's offset moments (about the texel centre).
+        let (mut ax, mut ay, mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for o in offsets {
+            let d = *o - 0.5;
+            (ax, ay) = (ax + d.x, ay + d.y);
+            (sxx, syy, sxy) = (sxx + d.x * d.x, syy + d.y * d.y, sxy + d.x * d.y);
+        }
+        let mean: Vec<Option<f64>> = count
+            .iter()
+            .zip(moments)
+            .map(|(&n, m)| (n > 0).then(|| m.sum / n as f64))
+            .collect();
+        // Along one axis: the central difference of the neighbours' means (one-sided at a
+        // border, 0 alone), and how far the neighbours' means are from the texel's.
+        let along = |i: usize, stride: usize, at: usize, len: usize| -> (f64, f64) {
+            let before = (at > 0).then(|| mean[i - stride]).flatten();
+            let after = (at + 1 < len).then(|| mean[i + stride]).flatten();
+            let m = mean[i].unwrap_or(0.0);
+            let apart =
+                before.map_or(0.0, |b| (b - m).powi(2)) + after.map_or(0.0, |a| (a - m).powi(2));
+            let slope = match (before, after) {
+                (Some(b), Some(a)) => 0.5 * (a - b),
+                (Some(b), None) => m - b,
+                (None, Some(a)) => a - m,
+                _ => 0.0,
+            };
+            (slope, apart)
+        };
+        let mut out = OwnError::default();
+        let mut covered = 0usize;
+        for y in 0..h {
+            for x in 0..w {
+                let i = y * w + x;
+                let (n, mo) = (count[i], moments[i]);
+                let Some(m) = mean[i] else { continue };
+                covered += 1;
+                // Σ(d − m)², and Σ(d − m)·δ along each axis.
+                let spread = (mo.squares - mo.sum * m).max(0.0);
+                let (cx, cy) = (mo.x as f64 - m * ax, mo.y as f64 - m * ay);
+                let ((gx, apart_x), (gy, apart_y)) = (along(i, 1, x, w), along(i, w, y, h));
+                let departure = if n == n_full {
+                    let e = spread - 2.0 * (gx * cx + gy * cy)
+                        + gx * gx * sxx
+                        + 2.0 * gx * gy * sxy
+                        + gy * gy * syy;
+                    e.max(0.0)
+                } else {
+                    spread
+                };
+                let share_x = if apart_x + apart_y > 0.0 {
+                    apart_x / (apart_x + apart_y)
+                } else {
+                    0.5
+                };
+                for (axis, share) in [(0, share_x), (1, 1.0 - share_x)] {
+                    out.mse[axis] += departure * share / n as f64;
+                    let rms = (departure * share / n as f64).sqrt() as f32;
+                    out.max[axis] = out.max[axis].max(rms);
+                }
+            }
+        }
+        for mse in &mut out.mse {
+            *mse /= covered.max(1) as f64;
+        }
+        Some(out)
+    }
 }
 
 /// `n` stratified sample offsets inside the unit square: a Hammersley set, one per column
@@ -252,18 +369,51 @@ pub fn render(
     tonemap: &ToneMap,
     settings: &TextureSettings,
 ) -> ChartTexture {
-    let (mean, covered) = render_linear(scene, chart, frame, settings.jitter, settings.quantity);
+    let (w, h) = (frame.width as usize, frame.height as usize);
     let display = Tabulated::new(tonemap);
-    let texels = mean
+    let mut sum = vec![Vec3::ZERO; w * h];
+    let mut count = vec![0u32; w * h];
+    let mut moments = vec![Moments::default(); w * h];
+    let offsets = sample_offsets(settings.jitter.max(1));
+    let centred: Vec<DVec2> = offsets.iter().map(|o| *o - 0.5).collect();
+    let scale = 1.0 / frame.texel;
+    for (&t, corners) in chart.triangles.iter().zip(charts::projected(scene, chart)) {
+        let p = corners.map(|c| (c - chart.rect.min) * scale);
+        let surface = Surface::of(scene, t);
+        let textures = &scene.textures;
+        rasterise(&p, Window::all(w, h), &offsets, |x, y, k, b| {
+            let texel = y * w + x;
+            let q = surface.quantity_with(b, settings.quantity, |id, uv| {
+                texture_lookup(&textures[id.0 as usize], uv)
+            });
+            sum[texel] += q;
+            count[texel] += 1;
+            let d = display.display_grey(q.element_sum() / 3.0);
+            let m = &mut moments[texel];
+            m.sum += d as f64;
+            m.squares += (d * d) as f64;
+            m.x += d * centred[k].x as f32;
+            m.y += d * centred[k].y as f32;
+        });
+    }
+    let own_error = OwnError::measure((w, h), &count, &moments, &offsets);
+    let texels = sum
         .iter()
-        .zip(&covered)
-        .map(|(m, &c)| if c { display.display(*m) } else { Vec3::ZERO })
+        .zip(&count)
+        .map(|(s, &n)| {
+            if n > 0 {
+                display.display(*s / n as f32)
+            } else {
+                Vec3::ZERO
+            }
+        })
         .collect();
     ChartTexture {
         width: frame.width,
         height: frame.height,
         texels,
-        covered,
+        covered: count.iter().map(|&n| n > 0).collect(),
+        own_error,
     }
 }
 
@@ -345,6 +495,69 @@ mod tests {
     use crate::charts::{build, ChartSettings};
     use crate::scene::{Material, MaterialId, Texture, TextureId, TextureRef, Wrap};
     use glam::{DVec3, Vec2};
+
+    /// The stage-2 texture at 1 cm of a 1 m × 10 cm strip along x whose illuminance follows
+    /// `light` at vertex columns `xs` (linear between them).
+    fn strip_texture(xs: &[f64], light: impl Fn(f64) -> f32) -> ChartTexture {
+        let mut p = Vec::new();
+        let mut e = Vec::new();
+        for &x in xs {
+            for z in [0.0, -0.1] {
+                p.push(DVec3::new(x, 0.0, z));
+                e.push(Vec3::splat(light(x)));
+            }
+        }
+        let t: Vec<[u32; 3]> = (0..xs.len() as u32 - 1)
+            .flat_map(|i| [[2 * i, 2 * i + 2, 2 * i + 3], [2 * i, 2 * i + 3, 2 * i + 1]])
+            .collect();
+        let scene = Scene::from_triangles(&p, &t, &e);
+        let charts = build(&scene, &ChartSettings::default(), &crate::Quiet);
+        assert_eq!(charts.len(), 1);
+        let tonemap = ToneMap {
+            operator: crate::tonemap::Operator::Linear,
+            quantity: Quantity::Illuminance,
+            white: 1000.0,
+            log_average: None,
+        };
+        let settings = TextureSettings {
+            quantity: Quantity::Illuminance,
+            ..TextureSettings::default()
+        };
+        let frame = TexelFrame::isotropic(&charts[0], 0.01);
+        render(&scene, &charts[0], &frame, &tonemap, &settings)
+    }
+
+    #[test]
+    fn stage_2_knows_its_own_error_and_along_which_axis() {
+        // A ramp: what a bilinear lookup between texel centres follows, so no error of its own
+        // (about 0.9 levels a texel; the sRGB curve bends it by hundredths of a level).
+        let ramp = strip_texture(&[0.0, 1.0], |x| (100.0 + 800.0 * x) as f32);
+        let own = ramp.own_error.unwrap();
+        assert!(own.mse[0] + own.mse[1] < 1e-3, "{own:?}");
+        // A peak inside one texel (column 50, from 0.50 to 0.51 m): 100 lux, 900 at 0.505 m,
+        // 100 again; the texel's samples see it, the texel means hide it. The x axis (the
+        // strip's length, the chart's longer side) carries it, the other nothing.
+        let peak = strip_texture(&[0.0, 0.5, 0.505, 0.51, 1.0], |x| {
+            if x == 0.505 {
+                900.0
+            } else {
+                100.0
+            }
+        });
+        let own = peak.own_error.unwrap();
+        let (along, across) = if peak.width > peak.height {
+            (0, 1)
+        } else {
+            (1, 0)
+        };
+        assert!(own.max[along] > 20.0, "{own:?}");
+        assert!(own.mse[along] > 20.0 * own.mse[across], "{own:?}");
+        // One sample per texel cannot tell.
+        assert_eq!(
+            OwnError::measure((1, 1), &[1], &[Moments::default()], &sample_offsets(1)),
+            None
+        );
+    }
 
     /// A textured 10 × 10 m floor (1024² texture repeated `repeats` times per metre) and an
     /// untextured 1 m² wall.

@@ -129,49 +129,82 @@ pub const MAX_REFINEMENTS: u32 = 4;
 /// What halving along one axis does to a chart's displayed error.
 ///
 /// Level k is the stage-2 texture halved k times along this axis (block means of covered
-/// texels). `detail[k − 1]` is the mean squared error (display levels², per channel, averaged
-/// over the chart's covered area) of level k − 1 shown as a viewer shows level k: a linear
-/// lookup between level-k texel centres, extrapolated linearly past the last covered texel of a
-/// row, as the fitted gutter ([`crate::fit`]) continues the surface. `max[k − 1]` is the largest such error at a
-/// texel. These per-level errors are the detail a halving throws away; they add up, nearly
-/// (the pyramid's detail bands are close to orthogonal), to the error against stage 2.
+/// texels), measured down to one texel whatever `--min-size` is (which bounds only the sides the
+/// allocation may choose): a thin chart's short axis is measured like any other. `detail[k − 1]`
+/// is the mean squared error (display levels², per channel, averaged over the chart's covered
+/// area) of level k − 1 shown as a viewer shows level k: a linear lookup between level-k texel
+/// centres, extrapolated linearly past the last covered texel of a row, as the fitted gutter
+/// ([`crate::fit`]) continues the surface. `max[k − 1]` is the largest such error at a texel.
+/// These per-level errors are the detail a halving throws away; they add up, nearly (the
+/// pyramid's detail bands are close to orthogonal), to the error against stage 2.
+///
+/// Level 0 itself is not exact: `own` is stage 2's error against the exact surface along this
+/// axis, from its jittered samples ([`crate::chart_texture::OwnError`]): mean squared and largest,
+/// as `detail` and `max`. The curve starts from it, so the error of level k ≥ 0 is `own` plus
+/// the detail of the halvings, and refinements (k < 0) divide `own` geometrically. `None` only
+/// with one sample per texel; then level 0 is extrapolated from the finest halvings.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct AxisCurve {
     pub detail: Vec<f64>,
     pub max: Vec<f32>,
+    pub own: Option<(f64, f32)>,
 }
 
 impl AxisCurve {
-    /// The ratio by which one refinement divides the detail: read off the two finest levels
-    /// (a smooth gradient loses about 16× per level, a sharp edge 2×), 1/4 when unknown.
+    /// The ratio by which one refinement divides the error: read off the two finest halvings
+    /// (a smooth gradient loses about 16× per level, a sharp edge 2×), 1/4 when unknown; 1/2,
+    /// the slowest, when stage 2 already lost more than its first halving adds (a feature
+    /// finer than its texel, whose halvings only blur what is blurred).
     fn refinement_ratio(&self) -> f64 {
+        let first = self.detail.first().copied().unwrap_or(0.0);
+        if self.own.is_some_and(|(own, _)| own > first) {
+            return 0.5;
+        }
+        self.refinement_ratio_of_halvings()
+    }
+
+    /// The ratio the halvings alone show: d1 / d2 (clamped), 1/4 when unknown.
+    fn refinement_ratio_of_halvings(&self) -> f64 {
         match (self.detail.first(), self.detail.get(1)) {
             (Some(&d1), Some(&d2)) if d1 > 0.0 && d2 > 0.0 => (d1 / d2).clamp(1.0 / 16.0, 0.5),
             _ => 0.25,
         }
     }
 
+    /// Level 0's mean squared and largest error against the exact surface: the larger of what
+    /// stage 2's samples show (`own`) and what the finest halving extrapolates geometrically
+    /// to. Either alone misleads: a feature finer than a stage-2 texel is blurred at every
+    /// level, so the halvings see nothing of it (a lamp's ridge); and the samples of a fine
+    /// texture see only what varies inside one texel, while a halving also sees what the
+    /// fitted texels of the bake follow between them (the room's bricks at 1 × 2048²: 53.4 dB
+    /// with `own` alone against 55.2 with the extrapolation).
+    fn level0(&self) -> (f64, f64) {
+        let q = self.refinement_ratio_of_halvings();
+        let s = q.sqrt();
+        let d1 = self.detail.first().copied().unwrap_or(0.0);
+        let m1 = self.max.first().copied().unwrap_or(0.0) as f64;
+        // Σ_{j ≤ 0} d1 · q^(1 − j) = d1 · q / (1 − q).
+        let (mse, max) = (d1 * q / (1.0 - q), m1 * s / (1.0 - s));
+        match self.own {
+            Some((own, own_max)) => (mse.max(own), max.max(own_max as f64)),
+            None => (mse, max),
+        }
+    }
+
     /// Mean squared error at level `k` (negative: finer than stage 2) against the exact
-    /// surface: the detail of every level up to k, with the levels finer than stage 2
-    /// extrapolated geometrically from the finest measured one.
+    /// surface: level 0's, divided by the refinement ratio per level finer, or plus the detail
+    /// of every halving up to k.
     pub fn mse(&self, k: i32) -> f64 {
-        let Some(&d1) = self.detail.first() else {
-            return 0.0;
-        };
         let q = self.refinement_ratio();
-        // Σ_{j ≤ min(k, 0)} d1 · q^(1 − j) = d1 · q^(1 − min(k, 0)) / (1 − q).
-        let below = d1 * q.powi(1 - k.min(0)) / (1.0 - q);
-        below + self.detail.iter().take(k.max(0) as usize).sum::<f64>()
+        let (own, _) = self.level0();
+        own * q.powi(-k.min(0)) + self.detail.iter().take(k.max(0) as usize).sum::<f64>()
     }
 
     /// The largest texel error at level `k`, bounded the same way (errors of levels added).
     pub fn max_error(&self, k: i32) -> f64 {
-        let Some(&m1) = self.max.first() else {
-            return 0.0;
-        };
         let s = self.refinement_ratio().sqrt();
-        let below = m1 as f64 * s.powi(1 - k.min(0)) / (1.0 - s);
-        below
+        let (_, own) = self.level0();
+        own * s.powi(-k.min(0))
             + self
                 .max
                 .iter()
@@ -182,8 +215,8 @@ impl AxisCurve {
 
     /// [`AxisCurve::mse`] between levels (a texture whose side is not a power-of-two fraction
     /// of stage 2's): interpolated geometrically between the two levels around `k`.
-    /// Past the coarsest measured level L (down to the minimum side, less than a halving
-    /// away) the error is taken to grow as a smooth gradient's does: 4× per halving.
+    /// Past the coarsest measured level L (a one-texel side, less than a halving away) the
+    /// error is taken to grow as a smooth gradient's does: 4× per halving.
     pub fn mse_at(&self, k: f64) -> f64 {
         let last = self.levels() as f64;
         if k > last {
@@ -250,16 +283,17 @@ impl ErrorCurves {
     }
 }
 
-/// Stage 3 for the error-driven allocation: both axis curves of a chart texture, halving each
-/// axis while its side stays at least `min_size` (or its stage-2 side, if smaller).
-pub fn curves(texture: &ChartTexture, min_size: u32) -> ErrorCurves {
+/// Stage 3 for the error-driven allocation: both axis curves of a chart texture, each axis
+/// halved down to one texel and started from the texture's own error.
+pub fn curves(texture: &ChartTexture) -> ErrorCurves {
     let covered = texture.covered.iter().filter(|&&c| c).count();
     let level = Axis::of(texture);
+    let own = |axis: usize| texture.own_error.map(|e| (e.mse[axis], e.max[axis]));
     ErrorCurves {
         width: texture.width,
         height: texture.height,
-        x: axis_curve(level.clone(), min_size, covered),
-        y: axis_curve(level.transposed(), min_size, covered),
+        x: axis_curve(level.clone(), covered, own(0)),
+        y: axis_curve(level.transposed(), covered, own(1)),
         coverage: covered as f64 / texture.texels.len().max(1) as f64,
     }
 }
@@ -327,10 +361,12 @@ impl Axis {
     }
 }
 
-fn axis_curve(mut level: Axis, min_size: u32, covered: usize) -> AxisCurve {
-    let floor = (min_size as usize).min(level.len).max(1);
-    let mut curve = AxisCurve::default();
-    while level.len.div_ceil(2) >= floor && level.len > 1 {
+fn axis_curve(mut level: Axis, covered: usize, own: Option<(f64, f32)>) -> AxisCurve {
+    let mut curve = AxisCurve {
+        own,
+        ..AxisCurve::default()
+    };
+    while level.len > 1 {
         let coarse = level.halved();
         let (sq, max) = reconstruction_error(&level, &coarse);
         curve.detail.push(sq / (3.0 * covered.max(1) as f64));
@@ -401,6 +437,7 @@ mod tests {
                 .map(|v| Vec3::splat(v.unwrap_or(0.0)))
                 .collect(),
             covered: values.iter().map(Option::is_some).collect(),
+            own_error: None,
         }
     }
 
@@ -473,10 +510,14 @@ mod curve_tests {
     fn a_ramp_costs_nothing_to_halve_under_a_linear_lookup() {
         // Block means of a ramp sit on the ramp at the block centres, and a linear lookup
         // (extrapolated at the ends) gives it back exactly.
-        let c = curves(&texture(256, 64, |x, _| Some(0.5 * x as f32)), 16);
-        assert_eq!((c.x.levels(), c.y.levels()), (4, 2));
-        assert!(c.x.detail.iter().all(|&d| d < 1e-6), "{:?}", c.x.detail);
-        assert!(c.x.max.iter().all(|&m| m < 1e-3), "{:?}", c.x.max);
+        let c = curves(&texture(256, 64, |x, _| Some(0.5 * x as f32)));
+        // Every axis is measured down to one texel, whatever the minimum side.
+        assert_eq!((c.x.levels(), c.y.levels()), (8, 6));
+        // Down to two texels; the last halving, to one, shows the ramp's mean.
+        let to_two = &c.x.detail[..7];
+        assert!(to_two.iter().all(|&d| d < 1e-6), "{:?}", c.x.detail);
+        assert!(c.x.max[..7].iter().all(|&m| m < 1e-3), "{:?}", c.x.max);
+        assert!(c.x.detail[7] > 1000.0);
         assert_eq!(c.mse(4.0, 2.0), 0.0);
     }
 
@@ -484,10 +525,9 @@ mod curve_tests {
     fn a_pattern_along_one_axis_halves_the_other_freely() {
         // Columns alternate 100 and 140: halving along x once shows their mean, 120, and each
         // texel is 20 levels off, so the first detail is 20² = 400 levels²; along y nothing.
-        let c = curves(
-            &texture(64, 64, |x, _| Some(if x % 2 == 0 { 100.0 } else { 140.0 })),
-            16,
-        );
+        let c = curves(&texture(64, 64, |x, _| {
+            Some(if x % 2 == 0 { 100.0 } else { 140.0 })
+        }));
         assert!((c.x.detail[0] - 400.0).abs() < 1e-3, "{:?}", c.x.detail);
         assert!((c.x.max[0] - 20.0).abs() < 1e-3);
         assert!(c.y.detail.iter().all(|&d| d == 0.0));
@@ -501,9 +541,32 @@ mod curve_tests {
     }
 
     #[test]
+    fn a_thin_axis_is_measured_and_never_taken_for_exact() {
+        // 8 texels across, 140 along: a band two texels wide at 250 on a floor of 40. The
+        // short axis used to stop before its first halving (8 / 2 < 16) and read 0 error.
+        let c = curves(&texture(8, 140, |x, _| {
+            Some(if (3..5).contains(&x) { 250.0 } else { 40.0 })
+        }));
+        assert_eq!(c.x.levels(), 3);
+        assert!(c.x.detail[0] > 100.0 && c.x.max[0] > 50.0, "{:?}", c.x);
+        assert!(c.max_error(1.0, 0.0) > 50.0);
+        // Stage 2 itself measured: the curves start from its own error, and refining divides
+        // it by at most 2 a level when the halvings show less than stage 2 already lost.
+        let mut t = texture(8, 140, |_, _| Some(100.0));
+        t.own_error = Some(crate::chart_texture::OwnError {
+            mse: [30.0, 0.5],
+            max: [12.0, 1.0],
+        });
+        let c = curves(&t);
+        assert_eq!(c.x.mse(0), 30.0);
+        assert_eq!(c.x.mse(-1), 15.0);
+        assert!(c.max_error(0.0, 0.0) >= 13.0);
+    }
+
+    #[test]
     fn uncovered_texels_carry_no_error() {
         // A constant triangle with garbage outside it: nothing to lose by halving.
-        let c = curves(&texture(128, 128, |x, y| (x + y < 128).then_some(80.0)), 16);
+        let c = curves(&texture(128, 128, |x, y| (x + y < 128).then_some(80.0)));
         assert!(c.x.detail.iter().chain(&c.y.detail).all(|&d| d < 1e-9));
         assert!((c.coverage - (128.0 * 129.0 / 2.0) / (128.0 * 128.0)).abs() < 1e-9);
     }

@@ -224,7 +224,7 @@ fn is_unsupported_extension(error: &gltf::Error) -> bool {
 /// Errors while generating and writing a sample scene.
 #[derive(Debug, thiserror::Error)]
 pub enum SampleError {
-    #[error("unknown sample \"{0}\" (known: cornell, room, cabin, gallery)")]
+    #[error("unknown sample \"{0}\" (known: cornell, room, cabin, gallery, classroom)")]
     UnknownSample(String),
     #[error("--triangles {0} is out of range ({1})")]
     TriangleCount(usize, &'static str),

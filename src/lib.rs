@@ -598,10 +598,9 @@ fn textures(
             settings::AllocationMethod::Paper => {
                 Stage3::Paper(compress::measure(&texture, &settings.compress))
             }
-            settings::AllocationMethod::Error => Stage3::Curves(
-                compress::curves(&texture, settings.compress.min_size),
-                finest_m,
-            ),
+            settings::AllocationMethod::Error => {
+                Stage3::Curves(compress::curves(&texture), finest_m)
+            }
         };
         Measured {
             chart,
@@ -960,6 +959,65 @@ mod tests {
             .iter()
             .any(|a| a.charts.iter().any(|p| p.chart == strip)));
         assert!(baked.error.max <= 10.0, "{:?}", baked.error);
+    }
+
+    /// A 3 × 3 m floor at 100 lux and, 1 m above it, a lamp housing's inner face as issue 21
+    /// found it: 8 cm across, 1.4 m long, vertices every 5 mm across, and a ridge along its
+    /// centre line, 20,000 lux there, 630 lux 15 mm off and 60 lux 20 mm off (white is
+    /// 1,000 lux: the display falls from 255 to 70 levels within 7 mm on each side).
+    fn lamp_housing() -> Scene {
+        let mut p = vec![
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(3.0, 0.0, 0.0),
+            DVec3::new(3.0, 0.0, -3.0),
+            DVec3::new(0.0, 0.0, -3.0),
+        ];
+        let mut e = vec![Vec3::splat(100.0); 4];
+        let mut t = vec![[0, 1, 2], [0, 2, 3]];
+        let (columns, rows) = (15u32, 17u32);
+        for i in 0..columns {
+            for j in 0..rows {
+                let z = 0.005 * j as f64;
+                p.push(DVec3::new(0.8 + 0.1 * i as f64, 1.0, -1.0 - z));
+                let u = (z - 0.04) / 0.008;
+                e.push(Vec3::splat(20.0 + 20_000.0 * (-u * u).exp() as f32));
+            }
+        }
+        let at = |i: u32, j: u32| 4 + i * rows + j;
+        for i in 0..columns - 1 {
+            for j in 0..rows - 1 {
+                t.push([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
+                t.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+            }
+        }
+        Scene::from_triangles(&p, &t, &e)
+    }
+
+    #[test]
+    fn a_sharp_ridge_across_a_thin_chart_is_resolved() {
+        let scene = lamp_housing();
+        let baked = bake(&scene, &settings(), &Quiet, &mut |_, _| Ok(())).unwrap();
+        let strip = baked
+            .charts
+            .iter()
+            .position(|c| (c.area - 0.08 * 1.4).abs() < 1e-6)
+            .unwrap();
+        // At stage 2's 1 cm the face is 8–9 texels across: too few to halve twice, which left its
+        // short axis unmeasured and taken for exact (9 texels across, RMSE 29 levels).
+        let r = baked.resolutions[strip];
+        assert!(r.width.min(r.height) <= 9, "{r:?}");
+        let size = baked.sizes[strip];
+        let across = if r.width < r.height {
+            size.width
+        } else {
+            size.height
+        };
+        let measured = baked.error.charts[strip];
+        assert!(measured.points > 500, "{measured:?}");
+        assert!(
+            measured.mse.sqrt() < settings().compress.threshold as f64,
+            "{across} texels across: {measured:?}"
+        );
     }
 
     /// A 4 m × 0.3 m constant strip at 1 cm: 400 × 30 texels at stage 2.

@@ -271,7 +271,7 @@ enum Command {
     /// Write a deterministic lit sample scene: GLB, or .gltf + .bin for a .gltf output.
     #[cfg(feature = "sample")]
     Sample {
-        /// cornell, room, cabin or gallery.
+        /// cornell, room, cabin, gallery or classroom.
         name: String,
         /// Output .glb file (or .gltf, with its buffer as NAME.bin beside it).
         #[arg(short, long)]

@@ -559,7 +559,8 @@ pub struct ErrorMeter {
     /// Sum of relative luminance errors, and their count.
     relative: (f64, usize),
     /// Per chart: squared errors and points.
-    per_chart: Vec<(f64, usize)>,
+    /// Per chart: summed squared channel errors, points, largest channel error.
+    per_chart: Vec<(f64, usize, f32)>,
     /// The probes' mean and largest distance to their reference points, metres.
     distance_mean_m: f64,
     distance_max_m: f64,
@@ -590,7 +591,7 @@ impl ErrorMeter {
             squares: 0.0,
             worst_channel: Vec::with_capacity(points),
             relative: (0.0, 0),
-            per_chart: vec![(0.0, 0); charts.len()],
+            per_chart: vec![(0.0, 0, 0.0); charts.len()],
             heat: Vec::new(),
         }
     }
@@ -636,7 +637,8 @@ impl ErrorMeter {
         self.heat[atlas as usize] = heat;
         for (chart, squares, worst, relative) in measured {
             self.squares += squares;
-            self.per_chart[chart as usize] = (squares, worst.len());
+            let max = worst.iter().copied().fold(0.0, f32::max);
+            self.per_chart[chart as usize] = (squares, worst.len(), max);
             self.worst_channel.extend(worst);
             self.relative.0 += relative.0;
             self.relative.1 += relative.1;
@@ -662,9 +664,16 @@ impl ErrorMeter {
                 *worst_channel.select_nth_unstable_by(k, f32::total_cmp).1 as f64
             }
         };
-        let mut ranked: Vec<(u32, f64, usize)> = (self.per_chart.into_iter().enumerate())
-            .filter(|(_, (_, count))| *count >= MIN_POINTS_PER_RANKED_CHART)
-            .map(|(c, (sq, count))| (c as u32, (sq / (3 * count) as f64).sqrt(), count))
+        let per_chart: Vec<ChartError> = (self.per_chart.iter())
+            .map(|&(squares, points, max)| ChartError {
+                mse: squares / (3 * points.max(1)) as f64,
+                points,
+                max,
+            })
+            .collect();
+        let mut ranked: Vec<(u32, f64, usize)> = (per_chart.iter().enumerate())
+            .filter(|(_, e)| e.points >= MIN_POINTS_PER_RANKED_CHART)
+            .map(|(c, e)| (c as u32, e.mse.sqrt(), e.points))
             .collect();
         ranked.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
         let worst_charts = ranked
@@ -712,6 +721,7 @@ impl ErrorMeter {
             surface_distance_max_m: self.distance_max_m,
             worst_charts,
             heat_maps: self.heat,
+            charts: per_chart,
         }
     }
 }
@@ -753,6 +763,19 @@ pub struct ErrorReport {
     /// Per atlas, where its error is (for report.html; not in report.json).
     #[serde(skip)]
     pub heat_maps: Vec<HeatMap>,
+    /// Per chart, in chart order (not in report.json).
+    #[serde(skip)]
+    pub charts: Vec<ChartError>,
+}
+
+/// One chart's measured error.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ChartError {
+    /// Mean squared channel error, display levels², over its points (0 without points).
+    pub mse: f64,
+    pub points: usize,
+    /// The largest channel error at any of its points, display levels.
+    pub max: f32,
 }
 
 impl ErrorReport {

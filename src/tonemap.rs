@@ -210,6 +210,16 @@ impl Tabulated<'_> {
         steps.map(|t| interpolate(self.encode, t)) * 255.0
     }
 
+    /// The display value of a grey quantity `q` (every channel `q`): one table lookup under the
+    /// linear operator, where [`Tabulated::display`] makes three.
+    #[inline]
+    pub fn display_grey(&self, q: f32) -> f32 {
+        match self.linear_scale {
+            Some(scale) => interpolate(self.encode, q * scale) * 255.0,
+            None => self.display(Vec3::splat(q)).x,
+        }
+    }
+
     /// [`ToneMap::linear_of`], tabulated.
     pub fn linear_of(&self, display: Vec3) -> Vec3 {
         let steps = display * (TABLE_STEPS as f32 / 255.0);

@@ -656,10 +656,19 @@ fn a_bake_says_one_line_quietly_nothing_and_warns_when_poor() {
         stderr.contains("lumatlas: warning: poor bake: PSNR"),
         "{stderr}"
     );
-    // 20 cm texels and no texture to refine for: 32.8 dB, but every atlas is coarse.
+    // 20 cm texels, none finer, and no texture to refine for: 34.7 dB, but every atlas is
+    // coarse (without --finest-texel the allocation refines the 20 cm stage-2 texels, whose
+    // own error it now measures: 53.9 dB).
     let out = bake_room(
         "coarse",
-        &["--texel", "0.2", "--quantity", "illuminance"],
+        &[
+            "--texel",
+            "0.2",
+            "--finest-texel",
+            "0.2",
+            "--quantity",
+            "illuminance",
+        ],
         &[],
     );
     let stderr = String::from_utf8(out.stderr).unwrap();

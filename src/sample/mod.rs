@@ -45,6 +45,8 @@ pub enum SampleName {
     Cabin { triangles: usize },
     /// A gallery of curved, textured objects under spot lights and area lights.
     Gallery,
+    /// A classroom under trough luminaires: sharp ridges across charts 8 cm wide.
+    Classroom,
 }
 
 impl SampleName {
@@ -54,6 +56,7 @@ impl SampleName {
             "cornell" => SampleName::Cornell,
             "room" => SampleName::Room,
             "gallery" => SampleName::Gallery,
+            "classroom" => SampleName::Classroom,
             "cabin" => {
                 let n = triangles.unwrap_or(DEFAULT_CABIN_TRIANGLES);
                 if !CABIN_TRIANGLES.contains(&n) {
@@ -183,6 +186,7 @@ pub fn generate(sample: &SampleName) -> Result<(Vec<u8>, SampleStats), SampleErr
         SampleName::Room => scenes::room(),
         SampleName::Cabin { triangles } => scenes::cabin(triangles),
         SampleName::Gallery => gallery::gallery(),
+        SampleName::Classroom => scenes::classroom(),
     };
     build(blueprint)
 }

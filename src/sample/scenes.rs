@@ -475,3 +475,149 @@ pub fn cabin(triangles: usize) -> Blueprint {
     });
     b
 }
+
+/// A classroom lit by trough luminaires, built as issue 21 found them: each a U-shaped housing
+/// (80 mm wide inside, 60 mm deep, 1.4 m long) open downwards around a 16 mm tube 12 mm below
+/// its top. The tube's upper face lights the housing's inner top face to ~35,000 lux on its
+/// centre line, falling below 1,000 lux within 4 cm: a sharp ridge across a chart 8 cm wide,
+/// which the error curves must see (the thin-chart blind spot). Desks and a board make the rest
+/// of a room, in the evening: no daylight, so the lamps set the tone map's white.
+pub fn classroom() -> Blueprint {
+    let mut b = Blueprint::default();
+    let plaster = b.material("Plaster", Vec3::new(0.8, 0.79, 0.75), None);
+    let ceiling = b.material("Ceiling", Vec3::splat(0.85), None);
+    let floor = b.material("FloorTiles", Vec3::ONE, Some(Pattern::Tiles));
+    let board = b.material("Board", Vec3::new(0.08, 0.16, 0.1), None);
+    let desk = b.material("Desk", Vec3::new(0.9, 0.85, 0.8), Some(Pattern::Wood));
+    let housing = b.material("Housing", Vec3::splat(0.85), None);
+    let tube = b.material("Tube", Vec3::splat(0.9), None);
+    let (w, h, d) = (10.0, 3.0, 7.5);
+    let room = b.object("Classroom");
+    let lamps = b.object("Luminaires");
+    let desks = b.object("Desks");
+    let fit = |material, object| Paint {
+        material,
+        uv: UvMap::Fit,
+        object,
+    };
+    let q = &mut b.builder;
+    q.quad(
+        Vec3::new(0.0, 0.0, d),
+        Vec3::X * w,
+        -Vec3::Z * d,
+        Paint {
+            material: floor,
+            uv: UvMap::Tiled(Vec2::splat(2.0)),
+            object: room,
+        },
+    );
+    q.quad(
+        Vec3::new(0.0, h, 0.0),
+        Vec3::X * w,
+        Vec3::Z * d,
+        fit(ceiling, room),
+    );
+    q.quad(Vec3::ZERO, Vec3::X * w, Vec3::Y * h, fit(plaster, room));
+    q.quad(
+        Vec3::new(w, 0.0, d),
+        -Vec3::X * w,
+        Vec3::Y * h,
+        fit(plaster, room),
+    );
+    q.quad(
+        Vec3::new(0.0, 0.0, d),
+        -Vec3::Z * d,
+        Vec3::Y * h,
+        fit(plaster, room),
+    );
+    // The board on the west wall, 1 cm proud of it.
+    q.quad(
+        Vec3::new(0.01, 0.9, 4.5),
+        -Vec3::Z * 3.0,
+        Vec3::Y * 1.2,
+        fit(board, room),
+    );
+    // East wall: the windows are dark (an evening class), so the lamps set the tone map's white.
+    q.quad(
+        Vec3::new(w, 0.0, 0.0),
+        Vec3::Z * d,
+        Vec3::Y * h,
+        fit(plaster, room),
+    );
+    // Desks: 3 rows of 4, a top and four legs each.
+    for row in 0..3 {
+        for col in 0..4 {
+            let c = Vec3::new(1.8 + 2.2 * col as f32, 0.0, 1.9 + 2.0 * row as f32);
+            q.cuboid(
+                c + Vec3::Y * 0.74,
+                Vec3::new(0.6, 0.015, 0.3),
+                0.0,
+                fit(desk, desks),
+            );
+            for (dx, dz) in [(-0.55, -0.25), (0.55, -0.25), (0.55, 0.25), (-0.55, 0.25)] {
+                q.cuboid(
+                    c + Vec3::new(dx, 0.36, dz),
+                    Vec3::new(0.02, 0.36, 0.02),
+                    0.0,
+                    fit(desk, desks),
+                );
+            }
+        }
+    }
+    // Luminaires: 4 × 2, hung 0.5 m below the ceiling, along x.
+    let (len, inner, deep, tube_w, gap) = (1.4, 0.08, 0.06, 0.016, 0.003);
+    let radiance = WARM * 20_000.0;
+    for &x0 in &[0.9, 3.5, 6.1, 8.7] {
+        for &z in &[2.5, 5.0] {
+            let top = h - 0.5;
+            let (zl, zr) = (z - 0.5 * inner, z + 0.5 * inner);
+            let (along, across, down) = (Vec3::X * len, Vec3::Z * inner, -Vec3::Y * deep);
+            // Sheet metal 1 mm thick: each plate an inner face (corner, u, v, facing u × v)
+            // and, 1 mm behind it, an outer face facing away.
+            let mut plate = |corner: Vec3, u: Vec3, v: Vec3| {
+                q.quad(corner, u, v, fit(housing, lamps));
+                let back = -u.cross(v).normalize() * 0.001;
+                q.quad(corner + back, v, u, fit(housing, lamps));
+            };
+            plate(Vec3::new(x0, top, zl), along, across); // top, facing down
+            plate(Vec3::new(x0, top, zl), down, along); // side at zl, facing +z
+            plate(Vec3::new(x0, top, zr), along, down); // side at zr, facing -z
+            plate(Vec3::new(x0, top, zl), across, down); // end at x0, facing +x
+            plate(Vec3::new(x0 + len, top, zl), down, across); // end at x0 + len, facing -x
+                                                               // The tube: a 16 mm square prism `gap` below the top, every face emitting.
+            let (t0, t1) = (top - gap - tube_w, top - gap);
+            let (zt0, zt1) = (z - 0.5 * tube_w, z + 0.5 * tube_w);
+            let faces = [
+                // (corner, u, v) with u × v pointing out: up, down, −z, +z
+                (Vec3::new(x0, t1, zt0), Vec3::Z * tube_w, along),
+                (Vec3::new(x0, t0, zt0), along, Vec3::Z * tube_w),
+                (Vec3::new(x0, t0, zt0), Vec3::Y * tube_w, along),
+                (Vec3::new(x0, t0, zt1), along, Vec3::Y * tube_w),
+            ];
+            for (corner, u, v) in faces {
+                q.panel(corner, u, v, fit(tube, lamps), radiance);
+                b.lights.push(RectLight {
+                    corner,
+                    u,
+                    v,
+                    radiance,
+                    samples: 4,
+                });
+            }
+        }
+    }
+    b.indirect = 0.06;
+    b.refine = Some(RefineParams {
+        base_cell: 0.1,
+        threshold: 0.02,
+        max_depth: 7,
+        min_cell: 0.004,
+        triangle_budget: 200_000,
+    });
+    b.camera = Some(GlbCamera {
+        eye: Vec3::new(0.6, 1.5, 0.5),
+        target: Vec3::new(4.0, 2.2, 3.0),
+        yfov: 1.0,
+    });
+    b
+}
