@@ -576,19 +576,23 @@ fn textures(
     let max_side = settings.atlas.max_chart_side();
     let atlas_texels = settings.atlas.atlas_size as u64 * settings.atlas.atlas_size as u64;
     let budget = allocation_budget(settings);
-    // Refining past half the base colour texture's texel buys nothing: the reference (and a
-    // viewer of the input) reconstructs the texture bilinearly, and twice its density follows
-    // that reconstruction (room at the default budget: 51.0 dB at the texture's own density,
-    // 55.4 dB at half of it, the same at a quarter with one more atlas).
+    // A textured chart may be refined to half its base colour texture's texel, whatever
+    // --finest-texel says (which bounds untextured charts): the reference (and a viewer of the
+    // input) reconstructs the texture bilinearly, and twice its density follows that
+    // reconstruction (room at the default budget: 51.0 dB at the texture's own density,
+    // 55.4 dB at half of it, the same at a quarter with one more atlas); a 1 mm finest texel
+    // held a 1.6 mm albedo's charts at 1.1 mm. No finer than stage 2's density floor, so a
+    // texture repeated thousands of times a metre asks nothing absurd.
     let finest_m = {
         let texture = match settings.texture.quantity {
             shading::Quantity::Luminance => chart_texture::texture_texel(scene, chart),
             shading::Quantity::Illuminance => None,
         };
-        settings
-            .allocation
-            .finest_texel_m
-            .max(0.5 * texture.unwrap_or(0.0))
+        let finest = settings.allocation.finest_texel_m;
+        match texture {
+            Some(t) => (0.5 * t).max(chart_texture::DENSITY_FLOOR * finest),
+            None => finest,
+        }
     };
     let measure = |chart: charts::Chart, frame: frame::TexelFrame| {
         let t0 = Instant::now();

@@ -74,7 +74,8 @@ struct BakeArgs {
     /// the budget) or paper (isotropic 2×2 halving, then one common scale).
     #[arg(long, value_enum, default_value_t = AllocationMethod::Error)]
     allocation: AllocationMethod,
-    /// The finest texel the error allocation may refine a chart to, metres.
+    /// The finest texel the error allocation may refine an untextured chart to, metres
+    /// (textured charts: half their base colour texture's texel).
     #[arg(long, allow_negative_numbers = true, default_value_t = lumatlas::settings::DEFAULT_FINEST_TEXEL_M)]
     finest_texel: f64,
     /// Stage 3: smallest chart texture side, texels.

@@ -75,8 +75,9 @@ pub enum AllocationMethod {
 pub struct AllocationSettings {
     /// Default: error.
     pub method: AllocationMethod,
-    /// The finest texel the error allocation may refine a chart to, metres (a quarter of it is
-    /// the finest a base colour texture's density asks of stage 2). Default: 0.001.
+    /// The finest texel the error allocation may refine an untextured chart to, metres; a
+    /// textured chart may go to half its base colour texture's texel instead, down to a quarter
+    /// of this (also the finest a texture's density asks of stage 2). Default: 0.001.
     pub finest_texel_m: f64,
 }
 
