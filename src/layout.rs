@@ -216,6 +216,23 @@ pub fn check_minimum(
     Ok(())
 }
 
+/// [`layout`] where the charts pack at their sizes, with no common scale; `None` where they
+/// do not (found by one packing attempt of the shapes, where [`layout`] would go on to search
+/// for the scale).
+pub fn layout_at_full_size(
+    sizes: &[ChartSize],
+    settings: &AtlasSettings,
+    min_size: u32,
+    shapes: Option<Shapes>,
+    triangles: Option<Triangles>,
+) -> Option<Layout> {
+    match shapes {
+        Some(shapes) => pack_across(sizes, settings, min_size, shapes, triangles, false),
+        None => layout(sizes, settings, min_size, None, None).ok(),
+    }
+    .filter(|l| l.scale_factor >= 1.0)
+}
+
 /// Stage 4 and packing for all charts: padded rectangles by MaxRects, or, given `shapes`,
 /// coverage masks dilated by the padding by the shape packer, or, given `triangles` too, by
 /// xatlas's packer.
@@ -264,7 +281,8 @@ pub fn layout(
     }
 
     if let Some(shapes) = shapes {
-        return pack_across(sizes, settings, min_size, shapes, triangles).ok_or_else(over_budget);
+        return pack_across(sizes, settings, min_size, shapes, triangles, true)
+            .ok_or_else(over_budget);
     }
 
     // Step 1 - group by the paper's bisection on A, on padded compressed sizes, largest first.
@@ -403,6 +421,7 @@ fn pack_across(
     min_size: u32,
     shapes: Shapes,
     triangles: Option<Triangles>,
+    shrink: bool,
 ) -> Option<Layout> {
     let (n, s, p) = (
         settings.atlases as usize,
@@ -442,7 +461,7 @@ fn pack_across(
         if let Some(done) = attempt(factor) {
             break done;
         }
-        if at_minimum(factor) {
+        if !shrink || at_minimum(factor) {
             return None;
         }
         fail = Some(factor);

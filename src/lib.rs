@@ -185,21 +185,7 @@ pub fn bake(
 
     // Stage 4 - every chart's resolution, then grouping by bisection, fitting, packing.
     let (stage4, s) = record.stage("group_and_pack", || {
-        let (sizes, allocation) =
-            chart_sizes(&charts, &measured.frames, &measured.stage3, settings);
-        let shapes =
-            |i: usize, frame: &frame::TexelFrame| mask::chart_mask(scene, &charts[i], frame);
-        let triangles =
-            |i: usize, frame: &frame::TexelFrame| mask::chart_triangles(scene, &charts[i], frame);
-        let packer = settings.atlas.packer;
-        layout::layout(
-            &sizes,
-            &settings.atlas,
-            settings.compress.min_size,
-            (packer != settings::Packer::Rect).then_some(&shapes as layout::Shapes),
-            (packer == settings::Packer::Xatlas).then_some(&triangles as layout::Triangles),
-        )
-        .map(|layout| (sizes, allocation, layout))
+        size_and_pack(scene, &charts, &measured.frames, &measured.stage3, settings)
     });
     let (sizes, allocation, layout) = stage4?;
     observer.stage(&format!(
@@ -431,12 +417,89 @@ fn allocation_budget(settings: &Settings) -> allocate::Budget {
     }
 }
 
+/// Packings the budget's return may try after the first.
+const REPACKS: u32 = 5;
+
+/// Stage 4: every chart's size, then grouping and packing; with the error allocation, the
+/// texels a binding budget's packing left free given back. The allocation targets
+/// [`allocation_budget`]'s texels before packing knows what the shapes need; where λ > 0 (the
+/// charts wanted more) and everything packed at full size, the target is raised by what the
+/// atlases left free and packed again, bisected over at most [`REPACKS`] packings, and the
+/// packing of the largest target that still fits N atlases without a common scale is kept
+/// (room at 2 × 512²: the second atlas was 0.72 efficient).
+fn size_and_pack(
+    scene: &Scene,
+    charts: &[charts::Chart],
+    frames: &[frame::TexelFrame],
+    stage3: &[Stage3],
+    settings: &Settings,
+) -> Result<
+    (
+        Vec<layout::ChartSize>,
+        Option<AllocationReport>,
+        layout::Layout,
+    ),
+    BakeError,
+> {
+    let shapes = |i: usize, frame: &frame::TexelFrame| mask::chart_mask(scene, &charts[i], frame);
+    let triangles =
+        |i: usize, frame: &frame::TexelFrame| mask::chart_triangles(scene, &charts[i], frame);
+    let packer = settings.atlas.packer;
+    let shapes = (packer != settings::Packer::Rect).then_some(&shapes as layout::Shapes);
+    let triangles = (packer == settings::Packer::Xatlas).then_some(&triangles as layout::Triangles);
+    let min_size = settings.compress.min_size;
+    let budget = allocation_budget(settings);
+    let (sizes, allocation) = chart_sizes(charts, frames, stage3, &budget);
+    let layout = layout::layout(&sizes, &settings.atlas, min_size, shapes, triangles)?;
+    let first = (sizes, allocation, layout);
+    let binding = first.1.as_ref().is_some_and(|a| a.lambda > 0.0);
+    if !binding || first.2.scale_factor < 1.0 {
+        return Ok(first);
+    }
+    // Step 1 - the target the free texels suggest: the budget times what N atlases hold over
+    // what the packing used of them (padded rectangles), or, where shapes interlocked past
+    // their rectangles (curved charts), the whole of the N atlases.
+    let a = &settings.atlas;
+    let capacity = a.atlases as f64 * a.atlas_size as f64 * a.atlas_size as f64;
+    let used: f64 = (first.2.atlases.iter())
+        .map(|atlas| atlas.efficiency(a.padding) * (atlas.width as f64 * atlas.height as f64))
+        .sum::<f64>()
+        .min(budget.texels as f64);
+    let fits = |t: f64| {
+        let raised = allocate::Budget {
+            texels: t as u64,
+            ..budget
+        };
+        let (sizes, allocation) = chart_sizes(charts, frames, stage3, &raised);
+        let layout =
+            layout::layout_at_full_size(&sizes, &settings.atlas, min_size, shapes, triangles)?;
+        Some((sizes, allocation, layout))
+    };
+    let hi = budget.texels as f64 * (capacity / used.max(1.0)).max(1.0);
+    if hi <= budget.texels as f64 * 1.01 {
+        return Ok(first);
+    }
+    if let Some(all) = fits(hi) {
+        return Ok(all);
+    }
+    // Step 2 - between the budget (packed) and that target (not), the largest that packs.
+    let found = search::bisect(
+        hi,
+        (budget.texels as f64, first),
+        search::Split::Linear,
+        REPACKS - 1,
+        search::relative(0.01),
+        fits,
+    );
+    Ok(found.value)
+}
+
 /// Stage 4's first step: each chart's size, by the paper's rule or by the error allocation.
 fn chart_sizes(
     charts: &[charts::Chart],
     frames: &[frame::TexelFrame],
     stage3: &[Stage3],
-    settings: &Settings,
+    budget: &allocate::Budget,
 ) -> (Vec<layout::ChartSize>, Option<AllocationReport>) {
     let candidates: Option<Vec<allocate::Candidate>> = stage3
         .iter()
@@ -471,8 +534,7 @@ fn chart_sizes(
             .collect();
         return (sizes, None);
     };
-    let budget = allocation_budget(settings);
-    let allocation = allocate::allocate(&candidates, &budget);
+    let allocation = allocate::allocate(&candidates, budget);
     let report = AllocationReport {
         lambda: allocation.lambda,
         texels: allocation.cost as u64,
@@ -1056,6 +1118,27 @@ mod tests {
         let (long, short) = size(settings::AllocationMethod::Error);
         assert_eq!(long, s.compress.min_size, "{long} x {short}");
         assert!(short >= s.compress.min_size && short <= 30);
+    }
+
+    #[test]
+    fn a_binding_budget_is_used_in_every_atlas() {
+        // Before the free texels went back to the allocation, the room at 2 × 512² filled its
+        // first atlas to 0.996 and its second to 0.72 while λ > 0 (the charts wanted more).
+        let scene = crate::scene::load(
+            std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/samples/room.glb")),
+            &Default::default(),
+        )
+        .unwrap();
+        let mut s = Settings::default();
+        s.atlas.atlases = 2;
+        s.atlas.atlas_size = 512;
+        let baked = bake(&scene, &s, &Quiet, &mut |_, _| Ok(())).unwrap();
+        assert!(baked.allocation.unwrap().lambda > 0.0);
+        assert_eq!(baked.layout.atlases.len(), 2);
+        for atlas in &baked.layout.atlases {
+            let e = atlas.efficiency(s.atlas.padding);
+            assert!(e >= 0.85, "{e}");
+        }
     }
 
     #[test]
