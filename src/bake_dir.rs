@@ -299,7 +299,14 @@ fn lightmap(
     let split = crate::output::Split::Material;
     let mut mesh = crate::output::build(scene, charts, layout, baked.layout_padding, split);
     let placing = (charts.as_slice(), layout, baked.layout_padding);
-    crate::simplify::simplify(&mut mesh, settings.simplify.max_error_m, Some(placing));
+    // The regions the unlit mesh's simplification had to keep are kept here too.
+    let kept = &baked.simplification.kept;
+    crate::simplify::simplify(
+        &mut mesh,
+        settings.simplify.max_error_m,
+        Some(placing),
+        kept,
+    );
     let scale = baked.tonemap.white;
     let intensity = lightmap_intensity(scale, &main.tonemap);
     let look = Look::Lightmap {

@@ -78,6 +78,8 @@ pub struct Baked {
     /// The mesh the VRML and unlit glTF writers write (parts split by double-sidedness),
     /// simplified; the error was measured on it.
     pub mesh: output::OutputMesh,
+    /// How the simplification kept its bound.
+    pub simplification: SimplifyReport,
     /// Per atlas: covered texels over all texels.
     pub useful: Vec<f64>,
     /// The padding the layout used, texels.
@@ -269,21 +271,15 @@ pub fn bake(
     // rayon worker that had run the output mesh (or an atlas's finishing) never took part in
     // the fits' parallel loops after it, which then ran on one core (106-125 % CPU for most
     // atlases). Outside the pool, the fits keep both of its workers.
-    let ((mesh, full, mesh_s), baked) = std::thread::scope(|threads| {
+    let ((mesh, full, simplification, mesh_s), baked) = std::thread::scope(|threads| {
         let meshing = threads.spawn(|| {
-            let ((mesh, full), s) = record.stage("output_mesh", || {
-                let split = output::Split::DoubleSided;
-                let mut mesh = output::build(scene, &charts, &layout, padding, split);
-                let full = mesh.triangle_count();
-                let placing = (charts.as_slice(), &layout, padding);
-                simplify::simplify(&mut mesh, settings.simplify.max_error_m, Some(placing));
-                (mesh, full)
-            });
-            let placing = Instant::now();
-            let placed = (&layout, padding);
-            let meter = metrics::ErrorMeter::new(scene, &charts, &mesh, placed, &tonemap, what);
-            *built.lock().expect("no panic holds the meter") = Some((meter, placing.elapsed()));
-            (mesh, full, s)
+            let start = Instant::now();
+            let (mesh, full, simplification, meter, placing) =
+                output_mesh(scene, &charts, &layout, settings, &tonemap);
+            let s = (start.elapsed() - placing).as_secs_f64();
+            record.time("output_mesh", s);
+            *built.lock().expect("no panic holds the meter") = Some((meter, placing));
+            (mesh, full, simplification, s)
         });
         // A pipeline two atlases deep: atlas i is assembled, written and measured on its own
         // thread (mostly serial: dilation, PNG encoding) while the charts of atlas i + 1 are
@@ -328,8 +324,12 @@ pub fn bake(
     record.time("bake", s);
     record.peak("bake");
     observer.stage(&format!(
-        "output mesh: {} triangles, simplified from {full} ({mesh_s:.2} s)",
-        mesh.triangle_count()
+        "output mesh: {} triangles, simplified from {full}, {:.2} mm off the input at most \
+         ({}, {} kept unsimplified; {mesh_s:.2} s)",
+        mesh.triangle_count(),
+        1000.0 * simplification.measured_max_m,
+        count(simplification.passes, "pass", "passes"),
+        count(simplification.charts_kept as u64, "chart", "charts"),
     ));
     observer.stage(&format!(
         "bake: {} written ({s:.2} s)",
@@ -349,12 +349,91 @@ pub fn bake(
         allocation,
         layout,
         mesh,
+        simplification,
         useful,
         error,
         layout_padding: settings.atlas.padding,
         timings_s: record.timings_s,
         peak_rss_bytes: record.peak_rss_bytes,
     })
+}
+
+/// Simplifications tried before the output mesh is written unsimplified.
+const SIMPLIFY_PASSES: u32 = 6;
+
+/// How the output mesh kept `--simplify-error` (report.json key `simplification`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct SimplifyReport {
+    /// `--simplify-error`, metres.
+    pub max_error_m: f64,
+    /// The largest distance measured from the written mesh to its charts' input surface,
+    /// metres (the error's probes: a sampled one-sided Hausdorff distance); at most
+    /// `max_error_m`.
+    pub measured_max_m: f64,
+    /// Simplifications run (the last, if the others missed the bound, with none).
+    pub passes: u32,
+    /// Charts kept unsimplified because a simplification took them past the bound.
+    pub charts_kept: usize,
+    /// Per chart (by id), kept unsimplified.
+    #[serde(skip)]
+    pub kept: Vec<bool>,
+}
+
+/// The output mesh the VRML and unlit glTF writers write, simplified within `--simplify-error`
+/// as measured, with the error's meter on it. meshoptimizer's error limit bounds its own
+/// metric, not the distance: the gallery's curved charts came out 3.2 mm off at 1 mm, and
+/// 2.9 mm off at a limit of 1 nm, so a smaller limit does not help. The written mesh's distance
+/// from its charts' input is measured at the meter's probes; the charts found past the bound
+/// keep their triangles (and every vertex at one of their points, so borders stay closed; a
+/// box around each triangle found too far instead of its whole chart did not converge in six
+/// passes: locked vertices move the collapses next door) and
+/// the mesh is simplified again from the full one, [`SIMPLIFY_PASSES`] passes at most, the last
+/// with no simplification (the gallery: 142 charts kept after the first pass, 163 after the
+/// fourth, whose mesh keeps the bound: 170,512 triangles at 0.97 mm against 65,766 at 3.2 mm). Returns the mesh, its triangles before simplification, the report, the meter and the
+/// time the kept meter took.
+fn output_mesh(
+    scene: &Scene,
+    charts: &[charts::Chart],
+    layout: &layout::Layout,
+    settings: &Settings,
+    tonemap: &tonemap::ToneMap,
+) -> (
+    output::OutputMesh,
+    usize,
+    SimplifyReport,
+    metrics::ErrorMeter,
+    Duration,
+) {
+    let padding = settings.atlas.padding;
+    let bound = settings.simplify.max_error_m;
+    let what = settings.texture.quantity;
+    let mut kept = vec![false; charts.len()];
+    let mut passes = 0;
+    loop {
+        let asked = if passes < SIMPLIFY_PASSES { bound } else { 0.0 };
+        let mut mesh = output::build(scene, charts, layout, padding, output::Split::DoubleSided);
+        let full = mesh.triangle_count();
+        simplify::simplify(&mut mesh, asked, Some((charts, layout, padding)), &kept);
+        passes += 1;
+        let placing = Instant::now();
+        let meter =
+            metrics::ErrorMeter::new(scene, charts, &mesh, (layout, padding), tonemap, what);
+        let measured = meter.surface_distance_max_m();
+        // Within the bound, or unsimplified (the input's own triangles: nothing to improve).
+        if measured <= bound || asked == 0.0 {
+            let report = SimplifyReport {
+                max_error_m: bound,
+                measured_max_m: measured,
+                passes,
+                charts_kept: kept.iter().filter(|&&k| k).count(),
+                kept,
+            };
+            return (mesh, full, report, meter, placing.elapsed());
+        }
+        for c in meter.charts_off(bound) {
+            kept[c as usize] = true;
+        }
+    }
 }
 
 /// The error-driven allocation in a bake (report.json key `allocation`).
@@ -1161,6 +1240,59 @@ mod tests {
                 .atlases
                 .iter()
                 .all(|a| a.width <= size && a.height <= size));
+        }
+    }
+
+    /// Two concentric cylinder sections of radius 0.5 m, 0.8 mm apart, 90° of arc by 1 m,
+    /// meshed every 2° and 10 cm: the outer at 900 lux, the inner at 100.
+    fn layered_shells() -> Scene {
+        let (mut p, mut e, mut t) = (Vec::new(), Vec::new(), Vec::new());
+        for (radius, lux) in [(0.5, 100.0), (0.5008, 900.0)] {
+            let base = p.len() as u32;
+            let (arcs, rows) = (46u32, 11u32);
+            for i in 0..arcs {
+                let a = (i as f64 * 2.0).to_radians();
+                for j in 0..rows {
+                    p.push(DVec3::new(
+                        radius * a.cos(),
+                        radius * a.sin(),
+                        0.1 * j as f64,
+                    ));
+                    e.push(Vec3::splat(lux));
+                }
+            }
+            let at = |i: u32, j: u32| base + i * rows + j;
+            for i in 0..arcs - 1 {
+                for j in 0..rows - 1 {
+                    t.push([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
+                    t.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+                }
+            }
+        }
+        Scene::from_triangles(&p, &t, &e)
+    }
+
+    #[test]
+    fn simplification_keeps_its_bound_as_measured() {
+        let scene = layered_shells();
+        for bound in [0.001, 0.0005] {
+            let mut s = settings();
+            s.simplify.max_error_m = bound;
+            let baked = bake(&scene, &s, &Quiet, &mut |_, _| Ok(())).unwrap();
+            let simplification = &baked.simplification;
+            assert!(simplification.measured_max_m <= bound, "{simplification:?}");
+            assert_eq!(
+                baked.error.surface_distance_max_m, simplification.measured_max_m,
+                "the report's distance is the one the bound was held to"
+            );
+            // At 1 mm meshoptimizer keeps it at once; at 0.5 mm it overshoots and the shells
+            // are kept whole.
+            if bound == 0.001 {
+                assert_eq!(simplification.passes, 1);
+                assert!(baked.mesh.triangle_count() < 1800, "{simplification:?}");
+            } else {
+                assert!(simplification.passes > 1, "{simplification:?}");
+            }
         }
     }
 

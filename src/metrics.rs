@@ -558,7 +558,6 @@ pub struct ErrorMeter {
     worst_channel: Vec<f32>,
     /// Sum of relative luminance errors, and their count.
     relative: (f64, usize),
-    /// Per chart: squared errors and points.
     /// Per chart: summed squared channel errors, points, largest channel error.
     per_chart: Vec<(f64, usize, f32)>,
     /// The probes' mean and largest distance to their reference points, metres.
@@ -594,6 +593,20 @@ impl ErrorMeter {
             per_chart: vec![(0.0, 0, 0.0); charts.len()],
             heat: Vec::new(),
         }
+    }
+
+    /// The largest distance of a probe from its reference point, the nearest point of its
+    /// chart's input triangles, metres: a sampled one-sided Hausdorff distance of the output
+    /// mesh from its charts' input surface (at least its distance from the input surface).
+    pub fn surface_distance_max_m(&self) -> f64 {
+        self.distance_max_m
+    }
+
+    /// The charts with a probe farther than `bound` (metres) from their input.
+    pub fn charts_off(&self, bound: f64) -> impl Iterator<Item = u32> + '_ {
+        (self.pending.iter())
+            .filter(move |c| c.distance_max_m > bound)
+            .map(|c| c.chart)
     }
 
     /// Measures the probes that fall in atlas `atlas`, from its 8-bit display image.

@@ -77,6 +77,8 @@ pub struct Report {
     /// Present with the error-driven allocation.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub allocation: Option<crate::AllocationReport>,
+    /// How the output mesh kept `--simplify-error`: the bound, the distance measured.
+    pub simplification: crate::SimplifyReport,
     /// Charts by the larger side of their compressed texture: each bucket counts sides in
     /// (max_side/2, max_side], max_side a power of two; the 16 bucket also counts anything smaller.
     pub chart_sizes: Vec<SizeBucket>,
@@ -160,6 +162,7 @@ pub fn build(
             .map(|c| c.width as u64 * c.height as u64)
             .sum(),
         allocation: baked.allocation.clone(),
+        simplification: baked.simplification.clone(),
         chart_sizes,
         resolution_cap: baked.caps,
         scale_factor: baked.layout.scale_factor,

@@ -32,6 +32,26 @@ use crate::layout::Layout;
 use crate::output::OutputMesh;
 use crate::raster::plane_of_atlas_uv;
 
+/// Per vertex of the joined buffer (`positions`, the parts' in order): whether it is locked,
+/// as the vertex of a `kept` chart or at the same point as one.
+fn locks(mesh: &OutputMesh, positions: &[[f32; 3]], kept: &[bool]) -> Vec<bool> {
+    if !kept.iter().any(|&k| k) {
+        return vec![false; positions.len()];
+    }
+    let key = |p: &[f32; 3]| p.map(f32::to_bits);
+    let mut points = std::collections::HashSet::new();
+    let mut base = 0;
+    for part in &mesh.parts {
+        for (t, chart) in part.triangles.iter().zip(&part.triangle_charts) {
+            if kept.get(chart.0 as usize).copied().unwrap_or(false) {
+                points.extend(t.iter().map(|&v| key(&positions[base + v as usize])));
+            }
+        }
+        base += part.positions.len();
+    }
+    positions.iter().map(|p| points.contains(&key(p))).collect()
+}
+
 /// How much more a shift of the texture on the surface weighs than a geometric deviation (xatlas
 /// charts). Measured on `samples/gallery.glb` at 1 × 2048, simplified at 1 mm, against 43.4 dB
 /// unsimplified: weight 1: 40.0 dB, 66,107 triangles; 4: 41.8 dB, 66,686; 16: 42.6 dB, 70,687.
@@ -39,11 +59,14 @@ pub const CHART_COORD_WEIGHT: f32 = 16.0;
 
 /// Simplifies the mesh in place; `max_error_m` is the largest geometric deviation allowed (0
 /// leaves the mesh as it is). `placing` (the charts, their layout and its padding) lets xatlas
-/// charts keep their texture in place (see above); `None` simplifies by geometry alone.
+/// charts keep their texture in place (see above); `None` simplifies by geometry alone. The
+/// charts `kept` marks (by [`ChartId`]; an empty slice marks none) keep every vertex, and so
+/// does every vertex at the same point as one of theirs, so their borders stay closed.
 pub fn simplify(
     mesh: &mut OutputMesh,
     max_error_m: f64,
     placing: Option<(&[Chart], &Layout, u32)>,
+    kept: &[bool],
 ) {
     if max_error_m <= 0.0 || mesh.parts.is_empty() {
         return;
@@ -63,6 +86,7 @@ pub fn simplify(
         indices.extend(part.triangles.iter().flatten().map(|&i| i + base));
     }
     first_vertex.push(positions.len() as u32);
+    let vertex_lock = locks(mesh, &positions, kept);
 
     // Step 2 - simplify as far as the error allows.
     let adapter = meshopt::VertexDataAdapter::new(meshopt::typed_to_bytes(&positions), 12, 0)
@@ -71,9 +95,10 @@ pub fn simplify(
         .filter(|(charts, _, _)| charts.iter().any(|c| c.uvs.is_some()))
         .map(|(charts, layout, padding)| chart_coords(mesh, charts, layout, padding));
     let kept = match coords {
-        None => meshopt::simplify(
+        None => meshopt::simplify_with_locks(
             &indices,
             &adapter,
+            &vertex_lock,
             0,
             max_error_m as f32,
             meshopt::SimplifyOptions::ErrorAbsolute,
@@ -89,14 +114,13 @@ pub fn simplify(
                 }
             }
             let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f32::max).max(1e-9);
-            let unlocked = vec![false; positions.len()];
             meshopt::simplify_with_attributes_and_locks(
                 &indices,
                 &adapter,
                 &coords,
                 &[CHART_COORD_WEIGHT / extent; 2],
                 2 * std::mem::size_of::<f32>(),
-                &unlocked,
+                &vertex_lock,
                 0,
                 max_error_m as f32,
                 meshopt::SimplifyOptions::ErrorAbsolute,
@@ -521,7 +545,7 @@ mod tests {
     fn planar_charts_collapse_and_their_shared_border_stays_identical() {
         let mut mesh = two_grids(16);
         let before = mesh.triangle_count();
-        simplify(&mut mesh, 0.001, None);
+        simplify(&mut mesh, 0.001, None, &[]);
         assert!(
             mesh.triangle_count() * 20 <= before,
             "{} of {before} triangles left",
@@ -556,7 +580,7 @@ mod tests {
                 p.x = f32::from_bits(1f32.to_bits() + 3);
             }
         }
-        simplify(&mut mesh, 0.001, None);
+        simplify(&mut mesh, 0.001, None, &[]);
         let border = |part: &Part| {
             let mut points: Vec<[u32; 3]> = part
                 .triangles
@@ -637,7 +661,7 @@ mod tests {
     fn zero_error_leaves_the_mesh_alone() {
         let mut mesh = two_grids(4);
         let before = mesh.clone();
-        simplify(&mut mesh, 0.0, None);
+        simplify(&mut mesh, 0.0, None, &[]);
         assert_eq!(mesh, before);
     }
 }
