@@ -6,7 +6,9 @@
 //! is denser (so baked textures don't blur; illuminance alone has no texture detail to keep): the area-weighted mean texture density of its triangles, from the
 //! texture's size and each triangle's UV-to-surface scale, followed down to
 //! [`DENSITY_FLOOR`] × `--finest-texel` and no further, so the stage's work follows the
-//! surface's area, not its texture coordinates. Two rules keep the work bounded when that
+//! surface's area, not its texture coordinates; and never coarser than a quarter of the chart's
+//! shorter side (so stage 3 can halve every axis twice) or than its input mesh's spacing
+//! ([`mesh_spacing`]), down to `--finest-texel`. Two rules keep the work bounded when that
 //! still asks for absurd resolutions (a texture repeated ten times per metre):
 //! 1. no chart beyond one atlas: a chart larger than an atlas side is cut into tiles (see
 //!    `bake` and [`crate::charts::tile`]), so no texture exceeds `atlas_size²` texels;
@@ -98,7 +100,14 @@ pub fn resolutions(
             // repeated 60,000 times across a metre would otherwise ask for nanometre texels,
             // and the stage's time would follow the texture coordinates, not the surface.
             let density = density.map(|t| t.max(finest_m * DENSITY_FLOOR));
-            settings.texel_m.min(density.unwrap_or(f64::INFINITY))
+            // Stage 3 measures what halving loses: every axis gets two halvings at least, and
+            // a texel no coarser than the spacing the simulation refined its mesh to.
+            let short = chart.rect.size().min_element() / MIN_TEXELS_ACROSS;
+            let hint = short.min(mesh_spacing(scene, chart)).max(finest_m);
+            settings
+                .texel_m
+                .min(density.unwrap_or(f64::INFINITY))
+                .min(hint)
         })
         .collect();
     // The scene total is capped by raising a common floor under the finest charts.
@@ -166,6 +175,37 @@ pub fn resolutions(
         charts_floored: wanted.iter().filter(|&&t| t < f).count(),
     };
     (resolutions, report)
+}
+
+/// Texels across a chart's shorter side at least, at stage 2: two halvings to measure.
+pub const MIN_TEXELS_ACROSS: f64 = 4.0;
+
+/// The spacing of a chart's input mesh, metres: the area-weighted median over its triangles of
+/// each one's smallest height (twice its area over its longest edge). A simulation refines its
+/// mesh where illuminance changes, so this is a free hint of the detail stage 2 must see: the
+/// housing faces of `sample classroom` are meshed 4–10 mm across, their walls 7 cm.
+pub fn mesh_spacing(scene: &Scene, chart: &Chart) -> f64 {
+    let mut heights: Vec<(f64, f64)> = (chart.triangles.iter())
+        .map(|&t| {
+            let tri = &scene.triangles[t as usize];
+            let [a, b, c] = tri
+                .vertices
+                .map(|v| scene.vertices.position[v as usize].as_dvec3());
+            let longest = (b - a).length().max((c - b).length()).max((a - c).length());
+            let area = scene.triangle_area(tri);
+            (2.0 * area / longest.max(f64::MIN_POSITIVE), area)
+        })
+        .collect();
+    heights.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let half = 0.5 * heights.iter().map(|h| h.1).sum::<f64>();
+    let mut below = 0.0;
+    for (height, area) in &heights {
+        below += area;
+        if below >= half {
+            return *height;
+        }
+    }
+    f64::INFINITY
 }
 
 /// Metres per texel of the chart's base colour texture: the inverse of the area-weighted mean

@@ -1147,10 +1147,12 @@ mod tests {
             .iter()
             .position(|c| (c.area - 0.08 * 1.4).abs() < 1e-6)
             .unwrap();
-        // At stage 2's 1 cm the face is 8–9 texels across: too few to halve twice, which left its
-        // short axis unmeasured and taken for exact (9 texels across, RMSE 29 levels).
+        // At stage 2's 1 cm the face was 9 texels across: too few to halve down to 16, which
+        // left its short axis unmeasured and taken for exact (9 texels across, RMSE 16
+        // levels). Its mesh spacing, 5 mm across, now sets stage 2's texel (the unmeasured axis
+        // itself: compress's a_thin_axis_is_measured_and_never_taken_for_exact).
         let r = baked.resolutions[strip];
-        assert!(r.width.min(r.height) <= 9, "{r:?}");
+        assert!(r.width.min(r.height) >= 16, "{r:?}");
         let size = baked.sizes[strip];
         let across = if r.width < r.height {
             size.width
