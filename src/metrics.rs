@@ -565,6 +565,23 @@ pub struct ErrorMeter {
     distance_max_m: f64,
     /// Per atlas measured, its heat map.
     heat: Vec<HeatMap>,
+    /// Summed squared channel errors and points of [`SUBSETS`] interleaved subsets of the
+    /// probes (every chart's k-th probe goes to subset k mod SUBSETS), for the PSNR's interval.
+    subsets: [(f64, usize); SUBSETS],
+}
+
+/// Subsets of the probes whose spread gives the PSNR's confidence interval.
+const SUBSETS: usize = 20;
+/// Student's t at 97.5 % for SUBSETS − 1 degrees of freedom: a 95 % interval.
+const T_95: f64 = 2.093;
+
+/// PSNR of a mean squared channel error, dB (at most [`MAX_PSNR_DB`]).
+fn psnr_of(mse: f64) -> f64 {
+    if mse > 0.0 {
+        (10.0 * (255.0 * 255.0 / mse).log10()).min(MAX_PSNR_DB)
+    } else {
+        MAX_PSNR_DB
+    }
 }
 
 impl ErrorMeter {
@@ -592,6 +609,7 @@ impl ErrorMeter {
             relative: (0.0, 0),
             per_chart: vec![(0.0, 0, 0.0); charts.len()],
             heat: Vec::new(),
+            subsets: [(0.0, 0); SUBSETS],
         }
     }
 
@@ -622,11 +640,15 @@ impl ErrorMeter {
             .par_iter()
             .map(|c| {
                 let (mut squares, mut relative) = (0.0f64, (0.0f64, 0usize));
+                let mut subsets = [(0.0f64, 0usize); SUBSETS];
                 let mut worst = Vec::with_capacity(c.probes.len());
-                for probe in &c.probes {
+                for (i, probe) in c.probes.iter().enumerate() {
                     let baked = lookup(display, probe.uv);
                     let diff = baked - probe.reference;
                     squares += diff.length_squared() as f64;
+                    let subset = &mut subsets[i % SUBSETS];
+                    subset.0 += diff.length_squared() as f64;
+                    subset.1 += 1;
                     worst.push(diff.abs().max_element());
                     let reference = probe.reference_luma;
                     if reference > threshold {
@@ -635,26 +657,30 @@ impl ErrorMeter {
                         relative.1 += 1;
                     }
                 }
-                (c.chart, squares, worst, relative)
+                (c.chart, squares, worst, relative, subsets)
             })
             .collect();
         if self.heat.len() <= atlas as usize {
             self.heat.resize(atlas as usize + 1, HeatMap::new(1, 1));
         }
         let mut heat = HeatMap::new(display.width(), display.height());
-        for (c, (_, _, worst, _)) in now.iter().zip(&measured) {
+        for (c, (_, _, worst, _, _)) in now.iter().zip(&measured) {
             for (probe, &levels) in c.probes.iter().zip(worst) {
                 heat.add(probe.uv, levels);
             }
         }
         self.heat[atlas as usize] = heat;
-        for (chart, squares, worst, relative) in measured {
+        for (chart, squares, worst, relative, subsets) in measured {
             self.squares += squares;
             let max = worst.iter().copied().fold(0.0, f32::max);
             self.per_chart[chart as usize] = (squares, worst.len(), max);
             self.worst_channel.extend(worst);
             self.relative.0 += relative.0;
             self.relative.1 += relative.1;
+            for (total, part) in self.subsets.iter_mut().zip(subsets) {
+                total.0 += part.0;
+                total.1 += part.1;
+            }
         }
     }
 
@@ -717,11 +743,8 @@ impl ErrorMeter {
         ErrorReport {
             samples: n,
             rmse,
-            psnr: if rmse > 0.0 {
-                (20.0 * (255.0 / rmse).log10()).min(MAX_PSNR_DB)
-            } else {
-                MAX_PSNR_DB
-            },
+            psnr: psnr_of(rmse * rmse),
+            psnr_interval_db: psnr_interval(&self.subsets),
             p99: percentile(0.99),
             p999: percentile(0.999),
             max: percentile(1.0),
@@ -737,6 +760,24 @@ impl ErrorMeter {
             charts: per_chart,
         }
     }
+}
+
+/// The 95 % interval of the PSNR from the subsets' mean squared errors.
+fn psnr_interval(subsets: &[(f64, usize); SUBSETS]) -> [f64; 2] {
+    let mse: Vec<f64> = (subsets.iter())
+        .filter(|(_, n)| *n > 0)
+        .map(|(sq, n)| sq / (3 * n) as f64)
+        .collect();
+    let k = mse.len() as f64;
+    let total: f64 = subsets.iter().map(|s| s.0).sum::<f64>();
+    let points: usize = subsets.iter().map(|s| s.1).sum();
+    let mean = total / (3 * points.max(1)) as f64;
+    if mse.len() < 2 {
+        return [psnr_of(mean); 2];
+    }
+    let variance = mse.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (k - 1.0);
+    let half = T_95 * (variance / k).sqrt();
+    [psnr_of(mean + half), psnr_of((mean - half).max(0.0))]
 }
 
 /// One of the worst charts.
@@ -760,6 +801,10 @@ pub struct ErrorReport {
     pub rmse: f64,
     /// dB, peak 255 (at most [`MAX_PSNR_DB`]).
     pub psnr: f64,
+    /// The 95 % confidence interval of `psnr`, dB (low, high): from the spread of the mean
+    /// squared error over 20 interleaved subsets of the points (Student's t), which the
+    /// points' stratification can only narrow.
+    pub psnr_interval_db: [f64; 2],
     /// Of each point's largest channel error, display levels.
     pub p99: f64,
     pub p999: f64,
@@ -814,6 +859,25 @@ mod tests {
     use super::*;
     use crate::tests::quad;
     use crate::{settings::Settings, tonemap::White, Quiet};
+
+    #[test]
+    fn the_psnr_interval_follows_the_subsets_spread() {
+        // Equal subsets: no spread, the interval is the PSNR itself (MSE 1: 48.13 dB).
+        let even = [(3.0 * 100.0, 100); SUBSETS];
+        let [lo, hi] = psnr_interval(&even);
+        assert!((lo - 48.1308).abs() < 1e-3 && lo == hi, "{lo} {hi}");
+        // Half the subsets at MSE 0.5, half at 1.5: mean 1, standard error 0.5/√20 · √(20/19),
+        // so the interval is MSE 1 ± 2.093 · 0.1147 (0.76 to 1.24: 49.3 to 47.2 dB).
+        let mut spread = even;
+        for (k, s) in spread.iter_mut().enumerate() {
+            s.0 = 3.0 * 100.0 * if k % 2 == 0 { 0.5 } else { 1.5 };
+        }
+        let [lo, hi] = psnr_interval(&spread);
+        let half = T_95 * (0.25f64 * 20.0 / 19.0 / 20.0).sqrt();
+        assert!((lo - psnr_of(1.0 + half)).abs() < 1e-9, "{lo}");
+        assert!((hi - psnr_of(1.0 - half)).abs() < 1e-9, "{hi}");
+        assert!(lo < 48.1308 && hi > 48.1308 && hi - lo > 1.5);
+    }
 
     #[test]
     fn a_point_inside_finds_its_triangle_and_one_outside_the_nearest() {
