@@ -367,6 +367,31 @@ pub fn sample_offsets(n: u32) -> Vec<DVec2> {
         .collect()
 }
 
+/// Calls `f(texel, offset index, quantity)` for every stratified sample (`offsets`) of the
+/// texels of `frame` that falls on the chart (the exact linear quantity there).
+fn for_each_sample(
+    scene: &Scene,
+    chart: &Chart,
+    frame: &TexelFrame,
+    offsets: &[DVec2],
+    what: Quantity,
+    mut f: impl FnMut(usize, usize, Vec3),
+) {
+    let (w, h) = (frame.width as usize, frame.height as usize);
+    let scale = 1.0 / frame.texel;
+    for (&t, corners) in chart.triangles.iter().zip(charts::projected(scene, chart)) {
+        let p = corners.map(|c| (c - chart.rect.min) * scale);
+        let surface = Surface::of(scene, t);
+        let textures = &scene.textures;
+        rasterise(&p, Window::all(w, h), offsets, |x, y, k, b| {
+            let q = surface.quantity_with(b, what, |id, uv| {
+                texture_lookup(&textures[id.0 as usize], uv)
+            });
+            f(y * w + x, k, q);
+        });
+    }
+}
+
 /// The mean linear quantity per texel of a chart at a resolution, and whether any sample hit it
 /// (same pixel contract as [`ChartTexture`], but linear values). Stage 5 bakes with it too.
 pub fn render_linear(
@@ -380,19 +405,10 @@ pub fn render_linear(
     let mut sum = vec![Vec3::ZERO; w * h];
     let mut count = vec![0u32; w * h];
     let offsets = sample_offsets(jitter.max(1));
-    let scale = 1.0 / frame.texel;
-    for (&t, corners) in chart.triangles.iter().zip(charts::projected(scene, chart)) {
-        let p = corners.map(|c| (c - chart.rect.min) * scale);
-        let surface = Surface::of(scene, t);
-        let textures = &scene.textures;
-        rasterise(&p, Window::all(w, h), &offsets, |x, y, _, b| {
-            let texel = y * w + x;
-            sum[texel] += surface.quantity_with(b, what, |id, uv| {
-                texture_lookup(&textures[id.0 as usize], uv)
-            });
-            count[texel] += 1;
-        });
-    }
+    for_each_sample(scene, chart, frame, &offsets, what, |texel, _, q| {
+        sum[texel] += q;
+        count[texel] += 1;
+    });
     let mean = sum
         .iter()
         .zip(&count)
@@ -416,16 +432,13 @@ pub fn render(
     let mut moments = vec![Moments::default(); w * h];
     let offsets = sample_offsets(settings.jitter.max(1));
     let centred: Vec<DVec2> = offsets.iter().map(|o| *o - 0.5).collect();
-    let scale = 1.0 / frame.texel;
-    for (&t, corners) in chart.triangles.iter().zip(charts::projected(scene, chart)) {
-        let p = corners.map(|c| (c - chart.rect.min) * scale);
-        let surface = Surface::of(scene, t);
-        let textures = &scene.textures;
-        rasterise(&p, Window::all(w, h), &offsets, |x, y, k, b| {
-            let texel = y * w + x;
-            let q = surface.quantity_with(b, settings.quantity, |id, uv| {
-                texture_lookup(&textures[id.0 as usize], uv)
-            });
+    for_each_sample(
+        scene,
+        chart,
+        frame,
+        &offsets,
+        settings.quantity,
+        |texel, k, q| {
             sum[texel] += q;
             count[texel] += 1;
             let d = display.display_grey(q.element_sum() / 3.0);
@@ -434,8 +447,8 @@ pub fn render(
             m.squares += (d * d) as f64;
             m.x += d * centred[k].x as f32;
             m.y += d * centred[k].y as f32;
-        });
-    }
+        },
+    );
     let own_error = OwnError::measure((w, h), &count, &moments, &offsets);
     let texels = sum
         .iter()
