@@ -648,8 +648,9 @@ fn a_bake_says_one_line_quietly_nothing_and_warns_when_poor() {
     let out = bake_room("quiet", &["-q"], &[("LUMATLAS_PROGRESS_S", "0")]);
     assert!(out.status.success());
     assert!(out.stdout.is_empty() && out.stderr.is_empty());
-    // 100 m texels: a bake that succeeds but shows badly warns (unless -q).
-    let out = bake_room("poor", &["--texel", "100"], &[]);
+    // 100 m texels, none finer: a bake that succeeds but shows badly warns (unless -q).
+    // (--texel alone is now an upper bound: the charts' mesh spacing sets stage 2's texel.)
+    let out = bake_room("poor", &["--texel", "100", "--finest-texel", "100"], &[]);
     let stderr = String::from_utf8(out.stderr).unwrap();
     assert!(out.status.success(), "{stderr}");
     assert!(
@@ -678,7 +679,11 @@ fn a_bake_says_one_line_quietly_nothing_and_warns_when_poor() {
         stderr.contains("every atlas average coarser than 10 cm"),
         "{stderr}"
     );
-    let out = bake_room("poor-quiet", &["--texel", "100", "-q"], &[]);
+    let out = bake_room(
+        "poor-quiet",
+        &["--texel", "100", "--finest-texel", "100", "-q"],
+        &[],
+    );
     assert!(out.stderr.is_empty() && out.stdout.is_empty());
     // -v: a line per stage, none of them reads like an error.
     let out = bake_room("verbose", &["-v"], &[]);
