@@ -554,10 +554,8 @@ fn size_and_pack(
             layout::layout_at_full_size(&sizes, &settings.atlas, min_size, shapes, triangles)?;
         Some((sizes, allocation, layout))
     };
-    let hi = budget.texels as f64 * (capacity / used.max(1.0)).max(1.0);
-    if hi <= budget.texels as f64 * 1.01 {
-        return Ok(first);
-    }
+    // At least the N atlases' capacity: `used` is at most the budget, a share of it.
+    let hi = budget.texels as f64 * capacity / used.max(1.0);
     if let Some(all) = fits(hi) {
         return Ok(all);
     }
@@ -869,6 +867,15 @@ mod tests {
         Scene::from_triangles(&p, &[[0, 1, 2], [0, 2, 3]], &e)
     }
 
+    /// `samples/room.glb`, loaded with the default options.
+    pub(crate) fn room() -> Scene {
+        crate::scene::load(
+            std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/samples/room.glb")),
+            &Default::default(),
+        )
+        .unwrap()
+    }
+
     fn bake_images(scene: &Scene, settings: &Settings) -> (Baked, Vec<raster::AtlasImage>) {
         let mut images = Vec::new();
         let baked = bake(scene, settings, &Quiet, &mut |_, atlas| {
@@ -948,11 +955,7 @@ mod tests {
 
     #[test]
     fn atlas_uvs_lie_inside_their_charts_rectangle_less_the_padding() {
-        let scene = crate::scene::load(
-            std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/samples/room.glb")),
-            &Default::default(),
-        )
-        .unwrap();
+        let scene = room();
         for packer in [
             settings::Packer::Shape,
             settings::Packer::Rect,
@@ -968,11 +971,7 @@ mod tests {
 
     #[test]
     fn xatlas_charts_and_packer_bake_the_room_about_as_well_as_ours() {
-        let scene = crate::scene::load(
-            std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/samples/room.glb")),
-            &Default::default(),
-        )
-        .unwrap();
+        let scene = room();
         let mut s = Settings::default();
         s.atlas.atlases = 1;
         s.atlas.atlas_size = 1024;
@@ -1205,11 +1204,7 @@ mod tests {
     fn a_binding_budget_is_used_in_every_atlas() {
         // Before the free texels went back to the allocation, the room at 2 × 512² filled its
         // first atlas to 0.996 and its second to 0.72 while λ > 0 (the charts wanted more).
-        let scene = crate::scene::load(
-            std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/samples/room.glb")),
-            &Default::default(),
-        )
-        .unwrap();
+        let scene = room();
         let mut s = Settings::default();
         s.atlas.atlases = 2;
         s.atlas.atlas_size = 512;
@@ -1224,11 +1219,7 @@ mod tests {
 
     #[test]
     fn the_error_allocation_never_exceeds_n_atlases() {
-        let scene = crate::scene::load(
-            std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/samples/room.glb")),
-            &Default::default(),
-        )
-        .unwrap();
+        let scene = room();
         for (n, size) in [(1, 512), (3, 256), (2, 1024)] {
             let mut s = Settings::default();
             s.atlas.atlases = n;

@@ -1239,11 +1239,7 @@ mod tests {
 
     #[test]
     fn every_simplified_triangle_knows_its_chart() {
-        let scene = crate::scene::load(
-            std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/samples/room.glb")),
-            &Default::default(),
-        )
-        .unwrap();
+        let scene = crate::tests::room();
         let mut s = Settings::default();
         s.simplify.max_error_m = 0.01;
         let baked = crate::bake(&scene, &s, &Quiet, &mut |_, _| Ok(())).unwrap();

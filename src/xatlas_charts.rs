@@ -167,11 +167,7 @@ mod tests {
 
     #[test]
     fn every_triangle_is_in_one_chart_whose_coordinates_keep_its_area() {
-        let scene = crate::scene::load(
-            std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/samples/room.glb")),
-            &Default::default(),
-        )
-        .unwrap();
+        let scene = crate::tests::room();
         let charts = build(&scene, &crate::Quiet);
         let mut owner = vec![0u32; scene.triangles.len()];
         for c in &charts {
