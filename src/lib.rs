@@ -43,6 +43,7 @@ pub mod search;
 pub mod settings;
 pub mod shading;
 pub mod simplify;
+mod surface_index;
 pub mod tonemap;
 pub mod view;
 pub mod write;
@@ -409,6 +410,7 @@ fn output_mesh(
     let what = settings.texture.quantity;
     let mut kept = vec![false; charts.len()];
     let mut passes = 0;
+    let index = surface_index::SurfaceIndex::new(scene);
     loop {
         let asked = if passes < SIMPLIFY_PASSES { bound } else { 0.0 };
         let mut mesh = output::build(scene, charts, layout, padding, output::Split::DoubleSided);
@@ -416,11 +418,19 @@ fn output_mesh(
         simplify::simplify(&mut mesh, asked, Some((charts, layout, padding)), &kept);
         passes += 1;
         let placing = Instant::now();
-        let meter =
-            metrics::ErrorMeter::new(scene, charts, &mesh, (layout, padding), tonemap, what);
+        let meter = metrics::ErrorMeter::new(
+            (scene, &index),
+            charts,
+            &mesh,
+            (layout, padding),
+            tonemap,
+            what,
+        );
         let measured = meter.surface_distance_max_m();
-        // Within the bound, or unsimplified (the input's own triangles: nothing to improve).
-        if measured <= bound || asked == 0.0 {
+        // Within the bound and in front of its own charts, or unsimplified (the input's own
+        // triangles: nothing to improve).
+        let off: Vec<u32> = meter.charts_off(bound).collect();
+        if off.is_empty() || asked == 0.0 {
             let report = SimplifyReport {
                 max_error_m: bound,
                 measured_max_m: measured,
@@ -430,7 +440,7 @@ fn output_mesh(
             };
             return (mesh, full, report, meter, placing.elapsed());
         }
-        for c in meter.charts_off(bound) {
+        for c in off {
             kept[c as usize] = true;
         }
     }
@@ -1266,8 +1276,11 @@ mod tests {
     }
 
     #[test]
-    fn simplification_keeps_its_bound_as_measured() {
+    fn simplification_keeps_its_bound_and_each_layer_in_front_of_itself() {
+        // The shells are 0.8 mm apart: a chord of the outer one that sags 1 mm passes through
+        // the inner one, and there the output would show 900 lux on the 100 lux shell.
         let scene = layered_shells();
+        let shell_of = |t: u32| (t as usize) < scene.triangles.len() / 2;
         for bound in [0.001, 0.0005] {
             let mut s = settings();
             s.simplify.max_error_m = bound;
@@ -1278,14 +1291,57 @@ mod tests {
                 baked.error.surface_distance_max_m, simplification.measured_max_m,
                 "the report's distance is the one the bound was held to"
             );
-            // At 1 mm meshoptimizer keeps it at once; at 0.5 mm it overshoots and the shells
-            // are kept whole.
-            if bound == 0.001 {
-                assert_eq!(simplification.passes, 1);
-                assert!(baked.mesh.triangle_count() < 1800, "{simplification:?}");
-            } else {
-                assert!(simplification.passes > 1, "{simplification:?}");
+            assert_eq!(
+                baked.error.geometric.points, 0,
+                "{:?}",
+                baked.error.geometric
+            );
+            // Independently of the meter: at points across every output triangle, the nearest
+            // input triangle facing the same way (a search of all of them) is on the shell
+            // the output triangle's chart comes from.
+            let mut points = 0;
+            for part in &baked.mesh.parts {
+                for (t, chart) in part.triangles.iter().zip(&part.triangle_charts) {
+                    let [a, b, c] = t.map(|i| part.positions[i as usize].as_dvec3());
+                    let facing = (b - a).cross(c - a).normalize();
+                    let own = shell_of(baked.charts[chart.0 as usize].triangles[0]);
+                    for w in [
+                        [2.0, 2.0, 2.0],
+                        [4.0, 1.0, 1.0],
+                        [1.0, 4.0, 1.0],
+                        [1.0, 1.0, 4.0],
+                    ] {
+                        let w = DVec3::from(w) / 6.0;
+                        let p = a * w.x + b * w.y + c * w.z;
+                        let nearest = (0..scene.triangles.len() as u32)
+                            .filter(|&i| {
+                                let [x, y, z] = scene.triangles[i as usize]
+                                    .vertices
+                                    .map(|v| scene.vertices.position[v as usize].as_dvec3());
+                                (y - x).cross(z - x).normalize().dot(facing) > 0.5
+                            })
+                            .map(|i| {
+                                let c = scene.triangles[i as usize]
+                                    .vertices
+                                    .map(|v| scene.vertices.position[v as usize].as_dvec3());
+                                (metrics::closest_point_3d(&c, p).0, i)
+                            })
+                            .min_by(|x, y| x.0.total_cmp(&y.0))
+                            .unwrap();
+                        assert_eq!(
+                            shell_of(nearest.1),
+                            own,
+                            "at {p:?}, bound {bound}: {nearest:?}, {simplification:?}"
+                        );
+                        points += 1;
+                    }
+                }
             }
+            assert!(points >= 4 * 20, "{points}");
+            println!(
+                "{bound}: {simplification:?} {} triangles",
+                baked.mesh.triangle_count()
+            );
         }
     }
 

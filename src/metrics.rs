@@ -19,6 +19,14 @@
 //! through the plane, 46.81 dB at the nearest point (an independent nearest-point measurement,
 //! `scripts/crosscheck.py`: 46.75 dB). How far the points lie from the input is reported.
 //!
+//! Its own chart is not always what a viewer sees behind an output point: where the simplified
+//! surface has come nearer to another part of the input (a crease, a layer under a thin
+//! coating), the point shows its chart's texture in front of that part. So a point off its
+//! chart's input (by more than [`ON_INPUT_M`]) is matched to the nearest input triangle
+//! anywhere that faces within 60° of its own triangle ([`SurfaceIndex`]) when that is nearer,
+//! and such points are reported on their own ([`GeometricError`]), so that the simplification
+//! can keep their charts whole ([`ErrorMeter::charts_off`]).
+//!
 //! An xatlas chart has no plane: there the point its atlas UV shows starts a search
 //! (`locate_under`) for the input point under the output point (along the normal of the input
 //! triangle found), so what the simplified triangles' linear UVs distort is measured; its
@@ -39,6 +47,7 @@ use crate::output::OutputMesh;
 use crate::raster::plane_of_atlas_uv;
 use crate::scene::Scene;
 use crate::shading::{luma, quantity, Quantity, StratifiedPoints};
+use crate::surface_index::SurfaceIndex;
 use crate::tonemap::ToneMap;
 
 /// Points at which the error is measured.
@@ -66,6 +75,9 @@ struct Probe {
     reference: Vec3,
     /// Luminance of the quantity itself (cd/m² or lux).
     reference_luma: f32,
+    /// The reference point is not on the probe's own chart: the simplified surface came nearer
+    /// to another part of the input.
+    off_chart: bool,
 }
 
 /// Where a point lies on a chart's input surface.
@@ -308,7 +320,7 @@ fn closest_point(c: &[DVec2; 3], q: DVec2) -> (f64, DVec3) {
 
 /// Squared distance from `p` to a triangle in space and the barycentric weights of the
 /// triangle's closest point (Ericson, Real-Time Collision Detection, 5.1.5).
-fn closest_point_3d(c: &[DVec3; 3], p: DVec3) -> (f64, DVec3) {
+pub(crate) fn closest_point_3d(c: &[DVec3; 3], p: DVec3) -> (f64, DVec3) {
     let [a, b, cc] = *c;
     let (ab, ac, ap) = (b - a, cc - a, p - a);
     let weights = 'region: {
@@ -355,14 +367,18 @@ struct ChartProbes {
     chart: u32,
     atlas: u32,
     probes: Vec<Probe>,
-    /// The sum and the largest of the probes' distances to their reference points, m.
+    /// The sum and the largest of the probes' distances to their own chart's input, m.
     distance_sum_m: f64,
     distance_max_m: f64,
+    /// The largest channel difference, display levels, between a probe's reference and what
+    /// its own chart's nearest point would have given (0 where all are on their chart).
+    geometric_max: f32,
 }
 
 /// The probes on the output mesh, chart by chart.
 fn probes(
     scene: &Scene,
+    index: &SurfaceIndex,
     charts: &[Chart],
     mesh: &OutputMesh,
     (layout, padding): (&Layout, u32),
@@ -395,6 +411,12 @@ fn probes(
         0.5 * (b - a).cross(c - a).length()
     });
     let strata = StratifiedPoints::new(areas, ERROR_SAMPLES, ERROR_SEED);
+    let mut chart_of = vec![u32::MAX; scene.triangles.len()];
+    for (c, chart) in charts.iter().enumerate() {
+        for &t in &chart.triangles {
+            chart_of[t as usize] = c as u32;
+        }
+    }
 
     // Step 2 - chart by chart in parallel: each point's UV as written, the nearest point of the
     // chart's input triangles (a grid of them in the chart plane) and the reference there.
@@ -430,6 +452,7 @@ fn probes(
                 probes: Vec::with_capacity(points.len()),
                 distance_sum_m: 0.0,
                 distance_max_m: 0.0,
+                geometric_max: 0.0,
             };
             for i in points {
                 let (k, w) = strata.point(i);
@@ -454,11 +477,29 @@ fn probes(
                 };
                 out.distance_sum_m += at.distance;
                 out.distance_max_m = out.distance_max_m.max(at.distance);
-                let linear = quantity(scene, at.triangle, at.weights.as_vec3(), what);
+                let mut linear = quantity(scene, at.triangle, at.weights.as_vec3(), what);
+                let mut reference = tonemap.display(linear);
+                // Off its chart's input, the viewer sees this point in front of whatever input
+                // surface is nearest, facing the same way: another part may be nearer.
+                let facing = (b - a).cross(c - a).normalize_or_zero();
+                let other = (at.distance > ON_INPUT_M)
+                    .then(|| {
+                        let radius = at.distance - ON_INPUT_M;
+                        index.nearest_facing(p, facing, radius, |t| chart_of[t as usize] != chart)
+                    })
+                    .flatten();
+                if let Some(other) = other {
+                    linear = quantity(scene, other.triangle, other.weights.as_vec3(), what);
+                    let own = reference;
+                    reference = tonemap.display(linear);
+                    let moved = (reference - own).abs().max_element();
+                    out.geometric_max = out.geometric_max.max(moved);
+                }
                 out.probes.push(Probe {
                     uv: (ua * w.x + ub * w.y + uc * w.z).as_vec2(),
-                    reference: tonemap.display(linear),
+                    reference,
                     reference_luma: luma(linear),
+                    off_chart: other.is_some(),
                 });
             }
             Some(out)
@@ -565,10 +606,18 @@ pub struct ErrorMeter {
     distance_max_m: f64,
     /// Per atlas measured, its heat map.
     heat: Vec<HeatMap>,
+    /// Summed squared channel errors and count of the probes matched off their chart.
+    off_chart: (f64, usize),
     /// Summed squared channel errors and points of [`SUBSETS`] interleaved subsets of the
     /// probes (every chart's k-th probe goes to subset k mod SUBSETS), for the PSNR's interval.
     subsets: [(f64, usize); SUBSETS],
 }
+
+/// A chart whose simplified surface came nearer to another part of the input, whose
+/// reference there differs from its own by more than this (display levels, largest channel),
+/// is kept unsimplified: the output would show its texture on that part. Below it the parts
+/// show nearly the same there (a smooth surface split into two charts).
+pub const GEOMETRIC_KEEP_LEVELS: f32 = 4.0;
 
 /// Subsets of the probes whose spread gives the PSNR's confidence interval.
 const SUBSETS: usize = 20;
@@ -587,16 +636,17 @@ fn psnr_of(mse: f64) -> f64 {
 impl ErrorMeter {
     /// Places the probes on `mesh`, the output mesh of `charts` as written, and computes their
     /// references from `scene`.
-    /// `layout` and `padding` place the charts (as written).
+    /// `layout` and `padding` place the charts (as written); `index` is the scene's, for the
+    /// points off their chart's input.
     pub fn new(
-        scene: &Scene,
+        (scene, index): (&Scene, &SurfaceIndex),
         charts: &[Chart],
         mesh: &OutputMesh,
         (layout, padding): (&Layout, u32),
         tonemap: &ToneMap,
         what: Quantity,
     ) -> ErrorMeter {
-        let pending = probes(scene, charts, mesh, (layout, padding), tonemap, what);
+        let pending = probes(scene, index, charts, mesh, (layout, padding), tonemap, what);
         let points: usize = pending.iter().map(|c| c.probes.len()).sum();
         ErrorMeter {
             distance_mean_m: pending.iter().map(|c| c.distance_sum_m).sum::<f64>()
@@ -609,6 +659,7 @@ impl ErrorMeter {
             relative: (0.0, 0),
             per_chart: vec![(0.0, 0, 0.0); charts.len()],
             heat: Vec::new(),
+            off_chart: (0.0, 0),
             subsets: [(0.0, 0); SUBSETS],
         }
     }
@@ -620,10 +671,12 @@ impl ErrorMeter {
         self.distance_max_m
     }
 
-    /// The charts with a probe farther than `bound` (metres) from their input.
+    /// The charts with a probe farther than `bound` (metres) from their input, or nearer to
+    /// another part of the input whose reference differs from their own by more than
+    /// [`GEOMETRIC_KEEP_LEVELS`].
     pub fn charts_off(&self, bound: f64) -> impl Iterator<Item = u32> + '_ {
         (self.pending.iter())
-            .filter(move |c| c.distance_max_m > bound)
+            .filter(move |c| c.distance_max_m > bound || c.geometric_max > GEOMETRIC_KEEP_LEVELS)
             .map(|c| c.chart)
     }
 
@@ -640,12 +693,17 @@ impl ErrorMeter {
             .par_iter()
             .map(|c| {
                 let (mut squares, mut relative) = (0.0f64, (0.0f64, 0usize));
+                let mut off_chart = (0.0f64, 0usize);
                 let mut subsets = [(0.0f64, 0usize); SUBSETS];
                 let mut worst = Vec::with_capacity(c.probes.len());
                 for (i, probe) in c.probes.iter().enumerate() {
                     let baked = lookup(display, probe.uv);
                     let diff = baked - probe.reference;
                     squares += diff.length_squared() as f64;
+                    if probe.off_chart {
+                        off_chart.0 += diff.length_squared() as f64;
+                        off_chart.1 += 1;
+                    }
                     let subset = &mut subsets[i % SUBSETS];
                     subset.0 += diff.length_squared() as f64;
                     subset.1 += 1;
@@ -657,21 +715,23 @@ impl ErrorMeter {
                         relative.1 += 1;
                     }
                 }
-                (c.chart, squares, worst, relative, subsets)
+                (c.chart, squares, worst, relative, subsets, off_chart)
             })
             .collect();
         if self.heat.len() <= atlas as usize {
             self.heat.resize(atlas as usize + 1, HeatMap::new(1, 1));
         }
         let mut heat = HeatMap::new(display.width(), display.height());
-        for (c, (_, _, worst, _, _)) in now.iter().zip(&measured) {
+        for (c, (_, _, worst, _, _, _)) in now.iter().zip(&measured) {
             for (probe, &levels) in c.probes.iter().zip(worst) {
                 heat.add(probe.uv, levels);
             }
         }
         self.heat[atlas as usize] = heat;
-        for (chart, squares, worst, relative, subsets) in measured {
+        for (chart, squares, worst, relative, subsets, off_chart) in measured {
             self.squares += squares;
+            self.off_chart.0 += off_chart.0;
+            self.off_chart.1 += off_chart.1;
             let max = worst.iter().copied().fold(0.0, f32::max);
             self.per_chart[chart as usize] = (squares, worst.len(), max);
             self.worst_channel.extend(worst);
@@ -755,6 +815,14 @@ impl ErrorMeter {
             },
             surface_distance_mean_m: self.distance_mean_m,
             surface_distance_max_m: self.distance_max_m,
+            geometric: GeometricError {
+                points: self.off_chart.1,
+                share: if squares > 0.0 {
+                    self.off_chart.0 / squares
+                } else {
+                    0.0
+                },
+            },
             worst_charts,
             heat_maps: self.heat,
             charts: per_chart,
@@ -817,6 +885,8 @@ pub struct ErrorReport {
     pub surface_distance_mean_m: f64,
     /// The largest such distance, metres.
     pub surface_distance_max_m: f64,
+    /// The points whose matching input point is not on their own chart.
+    pub geometric: GeometricError,
     pub worst_charts: Vec<WorstChart>,
     /// Per atlas, where its error is (for report.html; not in report.json).
     #[serde(skip)]
@@ -824,6 +894,17 @@ pub struct ErrorReport {
     /// Per chart, in chart order (not in report.json).
     #[serde(skip)]
     pub charts: Vec<ChartError>,
+}
+
+/// The geometric part of a bake's error (report.json key `error.geometric`): where the
+/// simplified mesh came nearer to another part of the input than to its own chart, so that a
+/// viewer sees its chart's texture in front of that part.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct GeometricError {
+    /// Points matched to another chart's input.
+    pub points: usize,
+    /// Their share of the summed squared error (0 to 1).
+    pub share: f64,
 }
 
 /// One chart's measured error.
@@ -1055,7 +1136,9 @@ mod tests {
         change(&mut mesh, displays[0].width());
         let what = Quantity::Illuminance;
         let placing = (&baked.layout, settings().atlas.padding);
-        let mut meter = ErrorMeter::new(scene, &baked.charts, &mesh, placing, &baked.tonemap, what);
+        let index = SurfaceIndex::new(scene);
+        let on = (scene, &index);
+        let mut meter = ErrorMeter::new(on, &baked.charts, &mesh, placing, &baked.tonemap, what);
         for (a, display) in displays.iter().enumerate() {
             meter.atlas(a as u32, display);
         }

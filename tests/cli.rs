@@ -766,6 +766,10 @@ fn a_bake_writes_report_html_with_its_pictures_unless_asked_not_to() {
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
     let psnr = format!("{:.1} dB", report["error"]["psnr"].as_f64().unwrap());
     assert!(html.contains(&psnr), "{psnr} not in report.html");
+    // The room's output lies on its own charts: nothing is seen in front of another part.
+    let geometric = &report["error"]["geometric"];
+    assert_eq!(geometric["points"].as_u64(), Some(0), "{geometric}");
+    assert_eq!(geometric["share"].as_f64(), Some(0.0), "{geometric}");
     let atlases = report["atlases"].as_array().unwrap();
     // Every picture it shows is there and listed in report.json, one pair per atlas: the
     // thumbnail (at most 512 px) and the heat map (128 cells along the longer side).
