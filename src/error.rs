@@ -50,7 +50,9 @@ impl std::fmt::Display for MeshName {
 /// What is wrong with one primitive.
 #[derive(Debug, thiserror::Error)]
 pub enum PrimitiveProblem {
-    #[error("attribute {attribute} must be FLOAT VEC3 or FLOAT SCALAR, found {found}")]
+    #[error(
+        "attribute {attribute} must be FLOAT or normalized UNSIGNED_BYTE / UNSIGNED_SHORT, SCALAR, VEC3 or VEC4, found {found}"
+    )]
     IlluminanceType { attribute: String, found: String },
     #[error(
         "has no {attribute} attribute (use --missing-illuminance zero|skip to accept such primitives)"

@@ -99,13 +99,10 @@ impl std::fmt::Display for Summary {
                 }
             }
         }
-        let types: Vec<&str> = self
+        let types: Vec<String> = self
             .illuminance_types
             .iter()
-            .map(|t| match t {
-                IlluminanceType::Vec3 => "FLOAT VEC3",
-                IlluminanceType::Scalar => "FLOAT SCALAR",
-            })
+            .map(|t| t.to_string())
             .collect();
         let types = if types.is_empty() {
             "absent".to_string()

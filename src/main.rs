@@ -30,7 +30,7 @@ struct Cli {
 
 #[derive(clap::Args)]
 struct InputArgs {
-    /// Name of the per-vertex illuminance attribute (FLOAT VEC3 or SCALAR, lux).
+    /// Name of the per-vertex illuminance attribute (lux; COLOR_0 works too).
     #[arg(long, default_value = lumatlas::scene::read::DEFAULT_ATTRIBUTE)]
     attribute: String,
     /// What to do with a triangle primitive that lacks the attribute.
@@ -39,6 +39,10 @@ struct InputArgs {
     /// Most triangles the scene may hold after instancing (checked before any geometry is read).
     #[arg(long, allow_negative_numbers = true, default_value_t = lumatlas::scene::read::DEFAULT_MAX_TRIANGLES)]
     max_triangles: u64,
+    /// Lux that a normalized integer illuminance of 1.0 means (UNSIGNED_BYTE / UNSIGNED_SHORT
+    /// data, COLOR_0 say, holds 0–1 of some unit; FLOAT is lux as it is).
+    #[arg(long, allow_negative_numbers = true, default_value = "1", value_parser = parse_positive)]
+    illuminance_scale: f32,
 }
 
 /// Options of the bake stages (defaults as in `Settings`).
@@ -129,6 +133,13 @@ fn parse_white(s: &str) -> Result<White, String> {
     match s.parse::<f32>() {
         Ok(v) if v.is_finite() && v > 0.0 => Ok(White::Value(v)),
         _ => Err(format!("\"{s}\" is neither \"auto\" nor a positive number")),
+    }
+}
+
+fn parse_positive(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("\"{s}\" is not a positive number")),
     }
 }
 
@@ -340,6 +351,7 @@ impl InputArgs {
             attribute: self.attribute.clone(),
             missing_illuminance: self.missing_illuminance,
             max_triangles: self.max_triangles,
+            illuminance_scale: self.illuminance_scale,
             // The scene alone; a bake adds its own share (`BakeArgs::settings`).
             memory: lumatlas::memory::available().map(|available| MemoryLimit {
                 available,

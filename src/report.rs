@@ -138,6 +138,7 @@ pub fn build(
         ("negative_illuminance", w.negative_illuminance),
         ("clamped_illuminance", w.clamped_illuminance),
         ("computed_normals", w.computed_normals),
+        ("illuminance_alpha_ignored", w.illuminance_alpha_ignored),
         ("non_triangle_primitives", w.non_triangle_primitives),
         ("missing_illuminance_zeroed", w.missing_illuminance_zeroed),
         ("missing_illuminance_skipped", w.missing_illuminance_skipped),

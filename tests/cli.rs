@@ -561,6 +561,14 @@ fn every_command_line_error_is_one_line_with_exit_2() {
             &["--normal-angle", "90"],
             "more than 0 and less than 90 degrees",
         ),
+        (
+            &["--illuminance-scale", "0"],
+            "\"0\" is not a positive number",
+        ),
+        (
+            &["--illuminance-scale", "-3"],
+            "\"-3\" is not a positive number",
+        ),
         (&["--bogus"], "unexpected argument '--bogus'"),
         (&["-v", "-q"], "cannot be used with"),
     ];

@@ -794,9 +794,9 @@ fn bad_files_fail_with_one_clear_line_and_their_exit_code() {
         ),
         ("image_text_png.gltf", 4, &["image 0: cannot decode"]),
         (
-            "quantization_required.gltf",
+            "meshopt_required.gltf",
             5,
-            &["requires the glTF extension KHR_mesh_quantization"],
+            &["requires the glTF extension EXT_meshopt_compression"],
         ),
     ];
     let bad = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bad");

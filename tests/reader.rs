@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use glam::{DVec3, Vec2, Vec3, Vec4};
-use lumatlas::scene::{load, IlluminanceType, LoadOptions, MissingIlluminance, Scene, Wrap};
+use lumatlas::scene::{load, LoadOptions, MissingIlluminance, Scene, Wrap};
 use lumatlas::ErrorKind;
 
 fn data(name: &str) -> PathBuf {
@@ -90,7 +90,10 @@ fn gltf_with_external_bin_and_png() {
     let scene = read("data/quad_external.gltf");
     assert_reference_quad(&scene, false);
     assert_checker_material(&scene);
-    assert_eq!(scene.source.illuminance_types, vec![IlluminanceType::Vec3]);
+    let types: Vec<String> = (scene.source.illuminance_types.iter())
+        .map(|t| t.to_string())
+        .collect();
+    assert_eq!(types, ["FLOAT VEC3"]);
     assert_eq!(scene.warnings, Default::default());
 }
 
@@ -105,10 +108,10 @@ fn glb_with_image_in_a_buffer_view() {
 fn data_uris_scalar_illuminance_and_computed_normals() {
     let scene = read("data/quad_datauri.gltf");
     assert_reference_quad(&scene, true);
-    assert_eq!(
-        scene.source.illuminance_types,
-        vec![IlluminanceType::Scalar]
-    );
+    let types: Vec<String> = (scene.source.illuminance_types.iter())
+        .map(|t| t.to_string())
+        .collect();
+    assert_eq!(types, ["FLOAT SCALAR"]);
     let m = &scene.materials[0];
     assert_eq!(m.base_color_factor, Vec4::new(0.5, 0.25, 1.0, 1.0));
     assert!(!m.double_sided);
@@ -482,7 +485,7 @@ const BAD: &[(&str, ErrorKind, &[&str])] = &[
         ErrorKind::InvalidInput,
         &[
             "mesh 0 \"Wall\" primitive 0",
-            "_ILLUMINANCE must be FLOAT VEC3 or FLOAT SCALAR, found FLOAT VEC2",
+            "_ILLUMINANCE must be FLOAT or normalized UNSIGNED_BYTE / UNSIGNED_SHORT, SCALAR, VEC3 or VEC4, found FLOAT VEC2",
         ],
     ),
     (
@@ -560,9 +563,9 @@ const BAD: &[(&str, ErrorKind, &[&str])] = &[
         &["not a valid glTF 2.0 file", "declares a length of 11 bytes"],
     ),
     (
-        "quantization_required.gltf",
+        "meshopt_required.gltf",
         ErrorKind::Unsupported,
-        &["requires the glTF extension KHR_mesh_quantization"],
+        &["requires the glTF extension EXT_meshopt_compression"],
     ),
     (
         "stride_short.gltf",

@@ -23,6 +23,7 @@
 //!
 //! What the input had that broke these rules is counted in [`Warnings`], never silently fixed.
 
+mod accessor;
 pub mod read;
 mod uri;
 
@@ -151,9 +152,17 @@ pub enum Wrap {
 
 /// The input attribute's declared type.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum IlluminanceType {
-    Vec3,
-    Scalar,
+pub struct IlluminanceType {
+    /// "FLOAT", "normalized UNSIGNED_BYTE" or "normalized UNSIGNED_SHORT".
+    pub component: &'static str,
+    /// "SCALAR", "VEC3" or "VEC4".
+    pub dimensions: &'static str,
+}
+
+impl std::fmt::Display for IlluminanceType {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        write!(f, "{} {}", self.component, self.dimensions)
+    }
 }
 
 /// What the file held, before flattening.
@@ -201,6 +210,8 @@ pub struct Warnings {
     pub missing_illuminance_zeroed: usize,
     /// Primitives without the illuminance attribute, skipped (`--missing-illuminance skip`).
     pub missing_illuminance_skipped: usize,
+    /// Primitives whose illuminance is VEC4: the alpha is ignored.
+    pub illuminance_alpha_ignored: usize,
     /// Names of extensions the file uses that lumatlas ignores.
     pub ignored_extensions: Vec<String>,
 }
@@ -235,6 +246,10 @@ impl Warnings {
             (
                 self.computed_normals,
                 "vertex normals computed (missing or invalid)",
+            ),
+            (
+                self.illuminance_alpha_ignored,
+                "primitives with VEC4 illuminance: the alpha ignored",
             ),
             (
                 self.non_triangle_primitives,

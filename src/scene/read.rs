@@ -11,6 +11,9 @@ use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::Mode;
 use rayon::prelude::*;
 
+use super::accessor::{
+    data_type_name, dimensions_name, read_floats, read_indices, read_scalars, Allowed,
+};
 use super::{
     uri, Bounds, Camera, IlluminanceType, Material, MaterialId, Scene, SourceSummary, Texture,
     TextureId, TextureRef, Triangle, Vertices, Warnings, Wrap,
@@ -33,7 +36,7 @@ pub enum MissingIlluminance {
 }
 
 /// Options of the input stage.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct LoadOptions {
     /// Name of the per-vertex illuminance attribute. Default: `_ILLUMINANCE`.
     pub attribute: String,
@@ -46,6 +49,9 @@ pub struct LoadOptions {
     /// declared counts (after instancing) and image headers, before any geometry is read or
     /// image decoded. Default: `None`, no check.
     pub memory: Option<MemoryLimit>,
+    /// Lux that a normalized integer illuminance of 1.0 means (normalized data holds 0–1 of
+    /// some unit). Default: 1, which suits `--white auto`. FLOAT illuminance is lux as it is.
+    pub illuminance_scale: f32,
 }
 
 /// What [`LoadOptions::memory`] checks against.
@@ -93,6 +99,7 @@ impl Default for LoadOptions {
             missing_illuminance: MissingIlluminance::Error,
             max_triangles: DEFAULT_MAX_TRIANGLES,
             memory: None,
+            illuminance_scale: 1.0,
         }
     }
 }
@@ -153,7 +160,7 @@ fn load_into(
     let json = raw_json(path, &bytes)?;
     check_required_extensions(path, &json)?;
     check_position_references(path, &json)?;
-    let gltf = gltf::Gltf::from_slice(&bytes).map_err(parse_error)?;
+    let gltf = parse(&bytes).map_err(parse_error)?;
     let transforms = node_transforms(path, &json, gltf.document.nodes().len())?;
     let document = gltf.document;
     let buffers = load_buffers(path, &document, gltf.blob)?;
@@ -418,7 +425,7 @@ fn raw_json(path: &Path, bytes: &[u8]) -> Result<serde_json::Value, LoadError> {
 
 /// Extensions a file may require: they change nothing lumatlas reads (an unlit material's base
 /// colour is still its base colour).
-const SUPPORTED_REQUIRED: &[&str] = &["KHR_materials_unlit"];
+const SUPPORTED_REQUIRED: &[&str] = &["KHR_materials_unlit", "KHR_mesh_quantization"];
 
 /// A file that requires an extension lumatlas does not implement cannot be read correctly
 /// (glTF 2.0 §3.12): refused by name before parsing, which would otherwise report, say,
@@ -434,6 +441,27 @@ fn check_required_extensions(path: &Path, json: &serde_json::Value) -> Result<()
         }
     }
     Ok(())
+}
+
+/// The document, validated as `gltf` validates it, but for the required extensions, which
+/// `gltf` 1.4 refuses unless it implements them itself (KHR_mesh_quantization is not among
+/// them); [`check_required_extensions`] has checked them against what this reader supports.
+fn parse(bytes: &[u8]) -> Result<gltf::Gltf, gltf::Error> {
+    use gltf::json::validation::Validate;
+    let gltf = gltf::Gltf::from_slice_without_validation(bytes)?;
+    let root = gltf.document.as_json();
+    let mut errors = Vec::new();
+    root.validate(root, gltf::json::Path::new, &mut |path, error| {
+        let path = path();
+        if !path.as_str().starts_with("extensionsRequired") {
+            errors.push((path, error));
+        }
+    });
+    if errors.is_empty() {
+        Ok(gltf)
+    } else {
+        Err(gltf::Error::Validation(errors))
+    }
 }
 
 /// `gltf-json` 1.4 validates a primitive's POSITION accessor by indexing the accessor array
@@ -708,12 +736,15 @@ impl Reader<'_> {
         let position_accessor = primitive
             .get(&gltf::Semantic::Positions)
             .ok_or(PrimitiveProblem::NoPositions)?;
-        expect_layout(&position_accessor, "POSITION", Dimensions::Vec3)?;
-        let positions: Vec<Vec3> =
-            read_accessor::<[f32; 3]>(&position_accessor, self.buffers, "POSITION")?
-                .into_iter()
-                .map(Vec3::from)
-                .collect();
+        let positions: Vec<Vec3> = read_floats::<3>(
+            &position_accessor,
+            self.buffers,
+            "POSITION",
+            Allowed::AnyQuantized,
+        )?
+        .into_iter()
+        .map(Vec3::from)
+        .collect();
         let count = positions.len();
         let check_count = |accessor: &gltf::Accessor, semantic: &str, found: usize| {
             if found == count {
@@ -731,17 +762,20 @@ impl Reader<'_> {
             check_count(accessor, &self.options.attribute, values.len())?;
         }
 
-        // Normals that are not FLOAT VEC3 break the spec; they are recomputed rather than trusted.
+        // Normals that are neither FLOAT nor KHR_mesh_quantization's normalized BYTE / SHORT
+        // VEC3 break the spec; they are recomputed rather than trusted.
         let normals = match primitive.get(&gltf::Semantic::Normals) {
-            Some(a) if a.data_type() == DataType::F32 && a.dimensions() == Dimensions::Vec3 => {
-                let n: Vec<Vec3> = read_accessor::<[f32; 3]>(&a, self.buffers, "NORMAL")?
-                    .into_iter()
-                    .map(Vec3::from)
-                    .collect();
-                check_count(&a, "NORMAL", n.len())?;
-                Some(n)
+            Some(a) => {
+                match read_floats::<3>(&a, self.buffers, "NORMAL", Allowed::SignedNormalized) {
+                    Ok(n) => {
+                        check_count(&a, "NORMAL", n.len())?;
+                        Some(n.into_iter().map(Vec3::from).collect())
+                    }
+                    Err(PrimitiveProblem::AttributeLayout { .. }) => None,
+                    Err(other) => return Err(other),
+                }
             }
-            _ => None,
+            None => None,
         };
 
         let uvs = match primitive
@@ -758,7 +792,11 @@ impl Reader<'_> {
                         accessor: usize::MAX,
                         semantic: semantic.clone(),
                     })?;
-                let uvs = read_tex_coords(&accessor, self.buffers, &semantic)?;
+                let uvs: Vec<Vec2> =
+                    read_floats::<2>(&accessor, self.buffers, &semantic, Allowed::AnyQuantized)?
+                        .into_iter()
+                        .map(Vec2::from)
+                        .collect();
                 check_count(&accessor, &semantic, uvs.len())?;
                 Some(uvs)
             }
@@ -784,37 +822,69 @@ impl Reader<'_> {
         }))
     }
 
+    /// The illuminance attribute in any type glTF allows for such data: FLOAT, or normalized
+    /// UNSIGNED_BYTE / UNSIGNED_SHORT (0–1 of [`LoadOptions::illuminance_scale`] lux), as
+    /// SCALAR (grey), VEC3 (RGB) or VEC4 (RGB; the alpha ignored, and counted).
     fn read_illuminance(
         &mut self,
         accessor: gltf::Accessor,
     ) -> Result<Vec<Vec3>, PrimitiveProblem> {
-        let kind = match (accessor.data_type(), accessor.dimensions()) {
-            (DataType::F32, Dimensions::Vec3) => IlluminanceType::Vec3,
-            (DataType::F32, Dimensions::Scalar) => IlluminanceType::Scalar,
-            (data_type, dimensions) => {
-                return Err(PrimitiveProblem::IlluminanceType {
-                    attribute: self.options.attribute.clone(),
-                    found: format!(
-                        "{} {}",
-                        data_type_name(data_type),
-                        dimensions_name(dimensions)
-                    ),
+        let (data_type, dimensions) = (accessor.data_type(), accessor.dimensions());
+        let normalized = accessor.normalized();
+        let allowed = Allowed::UnsignedNormalized;
+        let attribute = self.options.attribute.clone();
+        let refused = || PrimitiveProblem::IlluminanceType {
+            attribute: attribute.clone(),
+            found: format!(
+                "{}{} {}",
+                if normalized { "normalized " } else { "" },
+                data_type_name(data_type),
+                dimensions_name(dimensions)
+            ),
+        };
+        let buffers = self.buffers;
+        let values: Vec<Vec3> = match dimensions {
+            Dimensions::Scalar => read_scalars(&accessor, buffers, &attribute, allowed)
+                .map(|v| v.into_iter().map(Vec3::splat).collect()),
+            Dimensions::Vec3 => read_floats::<3>(&accessor, buffers, &attribute, allowed)
+                .map(|v| v.into_iter().map(Vec3::from).collect()),
+            Dimensions::Vec4 => {
+                self.warnings.illuminance_alpha_ignored += 1;
+                read_floats::<4>(&accessor, buffers, &attribute, allowed).map(|v| {
+                    v.into_iter()
+                        .map(|[r, g, b, _]| Vec3::new(r, g, b))
+                        .collect()
                 })
             }
+            _ => return Err(refused()),
+        }
+        .map_err(|e| match e {
+            PrimitiveProblem::AttributeLayout { .. } => refused(),
+            other => other,
+        })?;
+        let kind = IlluminanceType {
+            component: if normalized {
+                match data_type {
+                    DataType::U8 => "normalized UNSIGNED_BYTE",
+                    _ => "normalized UNSIGNED_SHORT",
+                }
+            } else {
+                "FLOAT"
+            },
+            dimensions: dimensions_name(dimensions),
         };
         if !self.illuminance_types.contains(&kind) {
             self.illuminance_types.push(kind);
         }
-        let attribute = &self.options.attribute;
-        Ok(match kind {
-            IlluminanceType::Vec3 => read_accessor::<[f32; 3]>(&accessor, self.buffers, attribute)?
-                .into_iter()
-                .map(Vec3::from)
-                .collect(),
-            IlluminanceType::Scalar => read_accessor::<f32>(&accessor, self.buffers, attribute)?
-                .into_iter()
-                .map(Vec3::splat)
-                .collect(),
+        let scale = if normalized {
+            self.options.illuminance_scale
+        } else {
+            1.0
+        };
+        Ok(if scale == 1.0 {
+            values
+        } else {
+            values.into_iter().map(|e| e * scale).collect()
         })
     }
 
@@ -1026,142 +1096,6 @@ fn sanitise_illuminance(values: &mut [Vec3], warnings: &mut Warnings) {
 /// texels). Larger values are clamped and counted.
 pub const MAX_ILLUMINANCE: f32 = 1e20;
 
-fn expect_layout(
-    accessor: &gltf::Accessor,
-    semantic: &str,
-    dimensions: Dimensions,
-) -> Result<(), PrimitiveProblem> {
-    if accessor.data_type() == DataType::F32 && accessor.dimensions() == dimensions {
-        Ok(())
-    } else {
-        Err(PrimitiveProblem::AttributeLayout {
-            accessor: accessor.index(),
-            semantic: semantic.to_string(),
-            found: format!(
-                "{} {} (only FLOAT {} is supported)",
-                data_type_name(accessor.data_type()),
-                dimensions_name(accessor.dimensions()),
-                dimensions_name(dimensions)
-            ),
-        })
-    }
-}
-
-/// Reads an accessor, refusing (instead of panicking on) layouts that do not fit their buffers.
-fn read_accessor<T: gltf::accessor::Item>(
-    accessor: &gltf::Accessor,
-    buffers: &[Vec<u8>],
-    semantic: &str,
-) -> Result<Vec<T>, PrimitiveProblem> {
-    let out_of_bounds = || PrimitiveProblem::AccessorOutOfBounds {
-        accessor: accessor.index(),
-        semantic: semantic.to_string(),
-    };
-    let empty = || PrimitiveProblem::AccessorEmpty {
-        accessor: accessor.index(),
-        semantic: semantic.to_string(),
-    };
-    let element = std::mem::size_of::<T>();
-    if accessor.count() == 0 {
-        return Err(empty());
-    }
-    if accessor.size() != element {
-        return Err(out_of_bounds());
-    }
-    let views =
-        std::iter::once(accessor.view()).chain(accessor.sparse().map(|s| Some(s.values().view())));
-    for view in views.flatten() {
-        if let Some(stride) = view.stride().filter(|&s| s < element) {
-            return Err(PrimitiveProblem::StrideTooShort {
-                accessor: accessor.index(),
-                semantic: semantic.to_string(),
-                view: view.index() as u32,
-                stride: stride as u8,
-                element: element as u8,
-            });
-        }
-    }
-    if accessor.sparse().is_some_and(|s| s.count() == 0) {
-        return Err(empty());
-    }
-    let iter = gltf::accessor::Iter::<T>::new(accessor.clone(), |b: gltf::Buffer| {
-        buffers.get(b.index()).map(Vec::as_slice)
-    })
-    .ok_or_else(out_of_bounds)?;
-    let values: Vec<T> = iter.collect();
-    if values.len() != accessor.count() {
-        return Err(out_of_bounds());
-    }
-    Ok(values)
-}
-
-fn read_tex_coords(
-    accessor: &gltf::Accessor,
-    buffers: &[Vec<u8>],
-    semantic: &str,
-) -> Result<Vec<Vec2>, PrimitiveProblem> {
-    let layout_error = || PrimitiveProblem::AttributeLayout {
-        accessor: accessor.index(),
-        semantic: semantic.to_string(),
-        found: format!(
-            "{} {}",
-            data_type_name(accessor.data_type()),
-            dimensions_name(accessor.dimensions())
-        ),
-    };
-    if accessor.dimensions() != Dimensions::Vec2 {
-        return Err(layout_error());
-    }
-    Ok(match accessor.data_type() {
-        DataType::F32 => read_accessor::<[f32; 2]>(accessor, buffers, semantic)?
-            .into_iter()
-            .map(Vec2::from)
-            .collect(),
-        DataType::U8 if accessor.normalized() => {
-            read_accessor::<[u8; 2]>(accessor, buffers, semantic)?
-                .into_iter()
-                .map(|[u, v]| Vec2::new(u as f32, v as f32) / 255.0)
-                .collect()
-        }
-        DataType::U16 if accessor.normalized() => {
-            read_accessor::<[u16; 2]>(accessor, buffers, semantic)?
-                .into_iter()
-                .map(|[u, v]| Vec2::new(u as f32, v as f32) / 65535.0)
-                .collect()
-        }
-        _ => return Err(layout_error()),
-    })
-}
-
-fn read_indices(
-    accessor: &gltf::Accessor,
-    buffers: &[Vec<u8>],
-) -> Result<Vec<u32>, PrimitiveProblem> {
-    let semantic = "indices";
-    if accessor.dimensions() != Dimensions::Scalar {
-        return Err(PrimitiveProblem::AccessorOutOfBounds {
-            accessor: accessor.index(),
-            semantic: semantic.to_string(),
-        });
-    }
-    match accessor.data_type() {
-        DataType::U8 => Ok(read_accessor::<u8>(accessor, buffers, semantic)?
-            .into_iter()
-            .map(u32::from)
-            .collect()),
-        DataType::U16 => Ok(read_accessor::<u16>(accessor, buffers, semantic)?
-            .into_iter()
-            .map(u32::from)
-            .collect()),
-        DataType::U32 => read_accessor::<u32>(accessor, buffers, semantic),
-        other => Err(PrimitiveProblem::AttributeLayout {
-            accessor: accessor.index(),
-            semantic: semantic.to_string(),
-            found: data_type_name(other).to_string(),
-        }),
-    }
-}
-
 /// A texture's image, still encoded, with what its [`Texture`] needs beside the pixels.
 struct EncodedTexture<'a> {
     bytes: std::borrow::Cow<'a, [u8]>,
@@ -1299,29 +1233,6 @@ fn wrap(mode: gltf::texture::WrappingMode) -> Wrap {
         gltf::texture::WrappingMode::Repeat => Wrap::Repeat,
         gltf::texture::WrappingMode::ClampToEdge => Wrap::ClampToEdge,
         gltf::texture::WrappingMode::MirroredRepeat => Wrap::MirroredRepeat,
-    }
-}
-
-fn data_type_name(t: DataType) -> &'static str {
-    match t {
-        DataType::I8 => "BYTE",
-        DataType::U8 => "UNSIGNED_BYTE",
-        DataType::I16 => "SHORT",
-        DataType::U16 => "UNSIGNED_SHORT",
-        DataType::U32 => "UNSIGNED_INT",
-        DataType::F32 => "FLOAT",
-    }
-}
-
-fn dimensions_name(d: Dimensions) -> &'static str {
-    match d {
-        Dimensions::Scalar => "SCALAR",
-        Dimensions::Vec2 => "VEC2",
-        Dimensions::Vec3 => "VEC3",
-        Dimensions::Vec4 => "VEC4",
-        Dimensions::Mat2 => "MAT2",
-        Dimensions::Mat3 => "MAT3",
-        Dimensions::Mat4 => "MAT4",
     }
 }
 
