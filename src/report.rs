@@ -94,8 +94,10 @@ pub struct Report {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lightmap: Option<LightmapReport>,
     pub tonemap: ToneMap,
-    /// Recoverable oddities of the input, by kind (only non-zero counts).
-    pub warnings: BTreeMap<String, usize>,
+    /// Recoverable oddities of the input, by kind (only non-zero counts), and
+    /// `ignored_extensions`, the names of the extensions the file uses that the bake ignores
+    /// (when there are any).
+    pub warnings: BTreeMap<String, serde_json::Value>,
     /// Wall-clock seconds per stage.
     pub timings_s: BTreeMap<String, f64>,
     /// Peak resident memory of the process, bytes (Linux `VmHWM`, never reset, so outside tools
@@ -145,7 +147,11 @@ pub fn build(
     ]
     .into_iter()
     .filter(|(_, n)| *n > 0)
-    .map(|(k, n)| (k.to_string(), n))
+    .map(|(k, n)| (k.to_string(), n.into()))
+    .chain((!w.ignored_extensions.is_empty()).then(|| {
+        let names = w.ignored_extensions.clone();
+        ("ignored_extensions".to_string(), names.into())
+    }))
     .collect();
     Report {
         input: input.display().to_string(),

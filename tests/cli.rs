@@ -858,3 +858,47 @@ fn a_bake_writes_report_html_with_its_pictures_unless_asked_not_to() {
     assert!(!dir.join("report.html").exists());
     assert!(files_of(&report).iter().all(|f| !f.starts_with("report_")));
 }
+
+#[test]
+fn report_json_names_the_extensions_a_bake_ignored_even_when_quiet() {
+    // The quad with a texture transform (read) and a light (ignored: the illuminance is baked).
+    let dir = temp("ignored");
+    std::fs::create_dir_all(&dir).unwrap();
+    for file in ["quad_external.bin", "checker.png"] {
+        std::fs::copy(repo(&format!("tests/data/{file}")), dir.join(file)).unwrap();
+    }
+    let mut json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(repo("tests/data/quad_external.gltf")).unwrap())
+            .unwrap();
+    json["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] =
+        serde_json::json!({"KHR_texture_transform": {"scale": [2.0, 2.0]}});
+    json["extensionsUsed"] = serde_json::json!(["KHR_texture_transform", "KHR_lights_punctual"]);
+    let input = dir.join("quad.gltf");
+    std::fs::write(&input, serde_json::to_vec(&json).unwrap()).unwrap();
+    let out_dir = dir.join("out");
+    let out = lumatlas(&[
+        "bake",
+        input.to_str().unwrap(),
+        "-o",
+        out_dir.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out_dir.join("report.json")).unwrap()).unwrap();
+    assert_eq!(
+        report["warnings"]["ignored_extensions"],
+        serde_json::json!(["KHR_lights_punctual"]),
+        "{}",
+        report["warnings"]
+    );
+}

@@ -625,3 +625,42 @@ fn a_missing_input_is_the_callers_mistake() {
         .to_string()
         .starts_with("cannot read /nonexistent/scene.gltf"));
 }
+
+/// KHR_texture_transform on the base colour: the UVs the bake uses are the transformed ones,
+/// u' = ox + cos·sx·u + sin·sy·v, v' = oy − sin·sx·u + cos·sy·v (the extension's matrix).
+#[test]
+fn a_texture_transform_moves_the_base_colour_uvs() {
+    let plain = read("data/quad_external.gltf");
+    let dir = std::env::temp_dir().join(format!("lumatlas_transform_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for file in ["quad_external.bin", "checker.png"] {
+        std::fs::copy(data(&format!("data/{file}")), dir.join(file)).unwrap();
+    }
+    let mut json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(data("data/quad_external.gltf")).unwrap()).unwrap();
+    // Offset (0.5, 0), a quarter turn, scale (2, 1), and required (a viewer must apply it).
+    json["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] = serde_json::json!(
+        {"KHR_texture_transform": {"offset": [0.5, 0.0], "rotation": std::f64::consts::FRAC_PI_2, "scale": [2.0, 1.0]}}
+    );
+    json["extensionsUsed"] = serde_json::json!(["KHR_texture_transform"]);
+    json["extensionsRequired"] = serde_json::json!(["KHR_texture_transform"]);
+    let path = dir.join("quad_transformed.gltf");
+    std::fs::write(&path, serde_json::to_vec(&json).unwrap()).unwrap();
+    let moved = load(&path, &LoadOptions::default()).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    assert_eq!(moved.vertices.uv.len(), plain.vertices.uv.len());
+    for (a, b) in plain.vertices.uv.iter().zip(&moved.vertices.uv) {
+        // cos = 0, sin = 1: u' = 0.5 + v, v' = −2u.
+        let expected = Vec2::new(0.5 + a.y, -2.0 * a.x);
+        assert!(
+            (*b - expected).length() < 1e-6,
+            "{a} became {b}, not {expected}"
+        );
+    }
+    // Read, so not reported as ignored.
+    assert!(
+        moved.warnings.ignored_extensions.is_empty(),
+        "{:?}",
+        moved.warnings
+    );
+}

@@ -246,7 +246,10 @@ fn load_into(
             path: path.to_path_buf(),
         });
     }
-    warnings.ignored_extensions = document.extensions_used().map(str::to_string).collect();
+    warnings.ignored_extensions = (document.extensions_used())
+        .filter(|name| !UNDERSTOOD.contains(name))
+        .map(str::to_string)
+        .collect();
     let mut vertices = staging.vertices;
     sanitise_illuminance(&mut vertices.illuminance, &mut warnings);
     let mut triangles = staging.triangles;
@@ -425,7 +428,35 @@ fn raw_json(path: &Path, bytes: &[u8]) -> Result<serde_json::Value, LoadError> {
 
 /// Extensions a file may require: they change nothing lumatlas reads (an unlit material's base
 /// colour is still its base colour).
-const SUPPORTED_REQUIRED: &[&str] = &["KHR_materials_unlit", "KHR_mesh_quantization"];
+const SUPPORTED_REQUIRED: &[&str] = &[
+    "KHR_materials_unlit",
+    "KHR_mesh_quantization",
+    "KHR_texture_transform",
+];
+
+/// Extensions the reader implements: used, they change nothing of what is baked, so they are
+/// not reported as ignored.
+const UNDERSTOOD: &[&str] = &["KHR_mesh_quantization", "KHR_texture_transform"];
+
+/// The texture coordinate set a base colour texture reads: KHR_texture_transform's `texCoord`
+/// overrides the texture info's own.
+fn base_colour_set(info: &gltf::texture::Info) -> u32 {
+    (info.texture_transform())
+        .and_then(|t| t.tex_coord())
+        .unwrap_or(info.tex_coord())
+}
+
+/// A texture coordinate under KHR_texture_transform: the matrix translation · rotation · scale
+/// of the extension's specification applied to (u, v, 1), in `f64`.
+fn transformed(t: &gltf::texture::TextureTransform, uv: Vec2) -> Vec2 {
+    let ([ox, oy], r, [sx, sy]) = (t.offset(), t.rotation() as f64, t.scale());
+    let (sin, cos) = r.sin_cos();
+    let (u, v) = (uv.x as f64 * sx as f64, uv.y as f64 * sy as f64);
+    Vec2::new(
+        (ox as f64 + cos * u + sin * v) as f32,
+        (oy as f64 - sin * u + cos * v) as f32,
+    )
+}
 
 /// A file that requires an extension lumatlas does not implement cannot be read correctly
 /// (glTF 2.0 §3.12): refused by name before parsing, which would otherwise report, say,
@@ -784,7 +815,8 @@ impl Reader<'_> {
             .base_color_texture()
         {
             Some(info) => {
-                let set = info.tex_coord();
+                let transform = info.texture_transform();
+                let set = base_colour_set(&info);
                 let semantic = format!("TEXCOORD_{set}");
                 let accessor = primitive
                     .get(&gltf::Semantic::TexCoords(set))
@@ -795,7 +827,10 @@ impl Reader<'_> {
                 let uvs: Vec<Vec2> =
                     read_floats::<2>(&accessor, self.buffers, &semantic, Allowed::AnyQuantized)?
                         .into_iter()
-                        .map(Vec2::from)
+                        .map(|uv| {
+                            let uv = Vec2::from(uv);
+                            transform.as_ref().map_or(uv, |t| transformed(t, uv))
+                        })
                         .collect();
                 check_count(&accessor, &semantic, uvs.len())?;
                 Some(uvs)
@@ -903,7 +938,7 @@ impl Reader<'_> {
             });
             TextureRef {
                 texture,
-                tex_coord: info.tex_coord(),
+                tex_coord: base_colour_set(&info),
             }
         });
         let id = MaterialId(self.scene_materials.len() as u32);
