@@ -664,3 +664,75 @@ fn a_texture_transform_moves_the_base_colour_uvs() {
         moved.warnings
     );
 }
+
+/// EXT_mesh_gpu_instancing: each instance is the mesh under TRANSLATION · ROTATION · SCALE
+/// (then the node's own transform, here none): three instances, three times the triangles.
+#[test]
+fn every_gpu_instance_is_placed() {
+    let plain = read("data/quad_external.gltf");
+    let dir = std::env::temp_dir().join(format!("lumatlas_instancing_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for file in ["quad_external.bin", "checker.png"] {
+        std::fs::copy(data(&format!("data/{file}")), dir.join(file)).unwrap();
+    }
+    let h = std::f32::consts::FRAC_1_SQRT_2;
+    let translations = [[0.0f32, 0.0, 0.0], [10.0, 0.0, 0.0], [0.0, 10.0, 0.0]];
+    let scales = [[1.0f32, 1.0, 1.0], [2.0, 2.0, 2.0], [1.0, 1.0, 1.0]];
+    let rotations = [
+        [0.0f32, 0.0, 0.0, 1.0],
+        [0.0, 0.0, 0.0, 1.0],
+        [0.0, 0.0, h, h],
+    ];
+    let bytes: Vec<u8> = (translations.iter().flatten())
+        .chain(scales.iter().flatten())
+        .chain(rotations.iter().flatten())
+        .flat_map(|c| c.to_le_bytes())
+        .collect();
+    std::fs::write(dir.join("instances.bin"), &bytes).unwrap();
+    let mut json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(data("data/quad_external.gltf")).unwrap()).unwrap();
+    json["buffers"]
+        .as_array_mut()
+        .unwrap()
+        .push(serde_json::json!({"uri": "instances.bin", "byteLength": bytes.len()}));
+    let views = json["bufferViews"].as_array_mut().unwrap();
+    let first_view = views.len();
+    for (offset, length) in [(0, 36), (36, 36), (72, 48)] {
+        views.push(serde_json::json!({"buffer": 1, "byteOffset": offset, "byteLength": length}));
+    }
+    let accessors = json["accessors"].as_array_mut().unwrap();
+    let first = accessors.len();
+    for (k, kind) in ["VEC3", "VEC3", "VEC4"].iter().enumerate() {
+        accessors.push(serde_json::json!(
+            {"bufferView": first_view + k, "componentType": 5126, "count": 3, "type": kind}
+        ));
+    }
+    json["nodes"][0]["extensions"] = serde_json::json!({"EXT_mesh_gpu_instancing": {"attributes": {
+        "TRANSLATION": first, "SCALE": first + 1, "ROTATION": first + 2}}});
+    json["extensionsUsed"] = serde_json::json!(["EXT_mesh_gpu_instancing"]);
+    let path = dir.join("instanced.gltf");
+    std::fs::write(&path, serde_json::to_vec(&json).unwrap()).unwrap();
+    let scene = load(&path, &LoadOptions::default()).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    assert_eq!(scene.triangles.len(), 3 * plain.triangles.len());
+    assert!(
+        scene.warnings.ignored_extensions.is_empty(),
+        "{:?}",
+        scene.warnings
+    );
+    let positions = world(&scene);
+    let close = |p: DVec3| positions.iter().any(|q| (*q - p).length() < 1e-5);
+    for p in world(&plain) {
+        // The first as it is; the second doubled and moved 10 m along x; the third turned a
+        // quarter about z ((x, y, z) to (−y, x, z)) and moved 10 m along y.
+        assert!(close(p), "{p} missing");
+        assert!(
+            close(2.0 * p + DVec3::new(10.0, 0.0, 0.0)),
+            "{p} doubled missing"
+        );
+        assert!(
+            close(DVec3::new(-p.y, p.x + 10.0, p.z)),
+            "{p} turned missing"
+        );
+    }
+}

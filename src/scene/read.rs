@@ -167,7 +167,7 @@ fn load_into(
 
     // Step 2 - flatten the node hierarchy into (mesh, world matrix) placements, and check the
     // triangles they make against the limit before any geometry is read.
-    let (placements, cameras) = placements(path, &document, &transforms)?;
+    let (placements, cameras) = placements(path, &document, &transforms, &buffers)?;
     let declared = |per_primitive: fn(&gltf::Primitive) -> u64| {
         placements
             .iter()
@@ -432,11 +432,16 @@ const SUPPORTED_REQUIRED: &[&str] = &[
     "KHR_materials_unlit",
     "KHR_mesh_quantization",
     "KHR_texture_transform",
+    "EXT_mesh_gpu_instancing",
 ];
 
 /// Extensions the reader implements: used, they change nothing of what is baked, so they are
 /// not reported as ignored.
-const UNDERSTOOD: &[&str] = &["KHR_mesh_quantization", "KHR_texture_transform"];
+const UNDERSTOOD: &[&str] = &[
+    "EXT_mesh_gpu_instancing",
+    "KHR_mesh_quantization",
+    "KHR_texture_transform",
+];
 
 /// The texture coordinate set a base colour texture reads: KHR_texture_transform's `texCoord`
 /// overrides the texture info's own.
@@ -613,6 +618,7 @@ fn placements<'a>(
     path: &Path,
     document: &'a gltf::Document,
     transforms: &[DMat4],
+    buffers: &[Vec<u8>],
 ) -> Result<(Vec<(gltf::Mesh<'a>, DMat4)>, Vec<Camera>), LoadError> {
     let roots: Vec<gltf::Node> = match document.default_scene().or(document.scenes().next()) {
         Some(scene) => scene.nodes().collect(),
@@ -642,7 +648,10 @@ fn placements<'a>(
         }
         let world = parent * transforms[node.index()];
         if let Some(mesh) = node.mesh() {
-            out.push((mesh, world));
+            match instances(path, document, &node, buffers)? {
+                None => out.push((mesh, world)),
+                Some(each) => out.extend(each.into_iter().map(|m| (mesh.clone(), world * m))),
+            }
         }
         if let Some(camera) = node.camera().and_then(|c| placed_camera(&c, &node, world)) {
             cameras.push(camera);
@@ -653,6 +662,81 @@ fn placements<'a>(
         }
     }
     Ok((out, cameras))
+}
+
+/// EXT_mesh_gpu_instancing: a node's instance transforms (TRANSLATION · ROTATION · SCALE from
+/// its attributes, each defaulting to the identity), applied before the node's world
+/// transform; `None` for a node without the extension.
+fn instances(
+    path: &Path,
+    document: &gltf::Document,
+    node: &gltf::Node,
+    buffers: &[Vec<u8>],
+) -> Result<Option<Vec<DMat4>>, LoadError> {
+    let Some(extension) = node.extension_value("EXT_mesh_gpu_instancing") else {
+        return Ok(None);
+    };
+    let failure = |reason| LoadError::NodeTransform {
+        path: path.to_path_buf(),
+        node: node.index(),
+        reason,
+    };
+    let attributes = extension.get("attributes").and_then(|a| a.as_object());
+    let accessor = |name: &str| -> Result<Option<gltf::Accessor>, LoadError> {
+        let Some(index) = attributes.and_then(|a| a.get(name)) else {
+            return Ok(None);
+        };
+        let index = index.as_u64().map(|i| i as usize);
+        (index.and_then(|i| document.accessors().nth(i)))
+            .map(Some)
+            .ok_or(failure(
+                "an EXT_mesh_gpu_instancing attribute names no accessor",
+            ))
+    };
+    let read = |name: &str, allowed| -> Result<Option<Vec<[f32; 3]>>, LoadError> {
+        accessor(name)?
+            .map(|a| read_floats::<3>(&a, buffers, name, allowed))
+            .transpose()
+            .map_err(|_| failure("an EXT_mesh_gpu_instancing accessor cannot be read as VEC3"))
+    };
+    let translation = read("TRANSLATION", Allowed::AnyQuantized)?;
+    let scale = read("SCALE", Allowed::AnyQuantized)?;
+    let rotation = accessor("ROTATION")?
+        .map(|a| read_floats::<4>(&a, buffers, "ROTATION", Allowed::SignedNormalized))
+        .transpose()
+        .map_err(|_| failure("the EXT_mesh_gpu_instancing ROTATION cannot be read as VEC4"))?;
+    let counts: Vec<usize> = [
+        translation.as_ref().map(Vec::len),
+        scale.as_ref().map(Vec::len),
+    ]
+    .into_iter()
+    .chain([rotation.as_ref().map(Vec::len)])
+    .flatten()
+    .collect();
+    let Some(&count) = counts.first() else {
+        return Err(failure("its EXT_mesh_gpu_instancing has no attributes"));
+    };
+    if counts.iter().any(|&c| c != count) {
+        return Err(failure(
+            "its EXT_mesh_gpu_instancing attributes hold different numbers of instances",
+        ));
+    }
+    let matrices = (0..count)
+        .map(|i| {
+            let t = translation
+                .as_ref()
+                .map_or(DVec3::ZERO, |v| DVec3::from(v[i].map(f64::from)));
+            let s = scale
+                .as_ref()
+                .map_or(DVec3::ONE, |v| DVec3::from(v[i].map(f64::from)));
+            let r = rotation.as_ref().map_or(DQuat::IDENTITY, |v| {
+                let [x, y, z, w] = v[i].map(f64::from);
+                DQuat::from_xyzw(x, y, z, w).normalize()
+            });
+            DMat4::from_scale_rotation_translation(s, r, t)
+        })
+        .collect();
+    Ok(Some(matrices))
 }
 
 /// A perspective camera at its node's world placement; none for an orthographic camera, or a
