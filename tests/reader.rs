@@ -626,18 +626,24 @@ fn a_missing_input_is_the_callers_mistake() {
         .starts_with("cannot read /nonexistent/scene.gltf"));
 }
 
+/// A folder of its own holding `data/quad_external.gltf`'s buffer and image, and that file's
+/// JSON, for a test to edit and write beside them.
+fn quad_variant(name: &str) -> (PathBuf, serde_json::Value) {
+    let dir = std::env::temp_dir().join(format!("lumatlas_{name}_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for file in ["quad_external.bin", "checker.png"] {
+        std::fs::copy(data(&format!("data/{file}")), dir.join(file)).unwrap();
+    }
+    let json = std::fs::read(data("data/quad_external.gltf")).unwrap();
+    (dir, serde_json::from_slice(&json).unwrap())
+}
+
 /// KHR_texture_transform on the base colour: the UVs the bake uses are the transformed ones,
 /// u' = ox + cos·sx·u + sin·sy·v, v' = oy − sin·sx·u + cos·sy·v (the extension's matrix).
 #[test]
 fn a_texture_transform_moves_the_base_colour_uvs() {
     let plain = read("data/quad_external.gltf");
-    let dir = std::env::temp_dir().join(format!("lumatlas_transform_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    for file in ["quad_external.bin", "checker.png"] {
-        std::fs::copy(data(&format!("data/{file}")), dir.join(file)).unwrap();
-    }
-    let mut json: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(data("data/quad_external.gltf")).unwrap()).unwrap();
+    let (dir, mut json) = quad_variant("transform");
     // Offset (0.5, 0), a quarter turn, scale (2, 1), and required (a viewer must apply it).
     json["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] = serde_json::json!(
         {"KHR_texture_transform": {"offset": [0.5, 0.0], "rotation": std::f64::consts::FRAC_PI_2, "scale": [2.0, 1.0]}}
@@ -670,11 +676,7 @@ fn a_texture_transform_moves_the_base_colour_uvs() {
 #[test]
 fn every_gpu_instance_is_placed() {
     let plain = read("data/quad_external.gltf");
-    let dir = std::env::temp_dir().join(format!("lumatlas_instancing_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    for file in ["quad_external.bin", "checker.png"] {
-        std::fs::copy(data(&format!("data/{file}")), dir.join(file)).unwrap();
-    }
+    let (dir, mut json) = quad_variant("instancing");
     let h = std::f32::consts::FRAC_1_SQRT_2;
     let translations = [[0.0f32, 0.0, 0.0], [10.0, 0.0, 0.0], [0.0, 10.0, 0.0]];
     let scales = [[1.0f32, 1.0, 1.0], [2.0, 2.0, 2.0], [1.0, 1.0, 1.0]];
@@ -689,8 +691,6 @@ fn every_gpu_instance_is_placed() {
         .flat_map(|c| c.to_le_bytes())
         .collect();
     std::fs::write(dir.join("instances.bin"), &bytes).unwrap();
-    let mut json: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(data("data/quad_external.gltf")).unwrap()).unwrap();
     json["buffers"]
         .as_array_mut()
         .unwrap()
