@@ -1137,14 +1137,22 @@ mod tests {
                 e.push(Vec3::splat(20.0 + 20_000.0 * (-u * u).exp() as f32));
             }
         }
-        let at = |i: u32, j: u32| 4 + i * rows + j;
-        for i in 0..columns - 1 {
-            for j in 0..rows - 1 {
-                t.push([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
-                t.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
-            }
-        }
+        t.extend(grid_triangles(4, columns, rows));
         Scene::from_triangles(&p, &t, &e)
+    }
+
+    /// The two triangles of every cell of a grid of `columns` × `rows` vertices, numbered
+    /// from `base` column by column.
+    fn grid_triangles(base: u32, columns: u32, rows: u32) -> impl Iterator<Item = [u32; 3]> {
+        let at = move |i: u32, j: u32| base + i * rows + j;
+        (0..columns - 1).flat_map(move |i| {
+            (0..rows - 1).flat_map(move |j| {
+                [
+                    [at(i, j), at(i + 1, j), at(i + 1, j + 1)],
+                    [at(i, j), at(i + 1, j + 1), at(i, j + 1)],
+                ]
+            })
+        })
     }
 
     #[test]
@@ -1264,13 +1272,7 @@ mod tests {
                     e.push(Vec3::splat(lux));
                 }
             }
-            let at = |i: u32, j: u32| base + i * rows + j;
-            for i in 0..arcs - 1 {
-                for j in 0..rows - 1 {
-                    t.push([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
-                    t.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
-                }
-            }
+            t.extend(grid_triangles(base, arcs, rows));
         }
         Scene::from_triangles(&p, &t, &e)
     }
@@ -1313,23 +1315,10 @@ mod tests {
                     ] {
                         let w = DVec3::from(w) / 6.0;
                         let p = a * w.x + b * w.y + c * w.z;
-                        let nearest = (0..scene.triangles.len() as u32)
-                            .filter(|&i| {
-                                let [x, y, z] = scene.triangles[i as usize]
-                                    .vertices
-                                    .map(|v| scene.vertices.position[v as usize].as_dvec3());
-                                (y - x).cross(z - x).normalize().dot(facing) > 0.5
-                            })
-                            .map(|i| {
-                                let c = scene.triangles[i as usize]
-                                    .vertices
-                                    .map(|v| scene.vertices.position[v as usize].as_dvec3());
-                                (metrics::closest_point_3d(&c, p).0, i)
-                            })
-                            .min_by(|x, y| x.0.total_cmp(&y.0))
-                            .unwrap();
+                        let nearest = surface_index::tests::brute(&scene, p, facing, f64::INFINITY)
+                            .expect("a shell faces every output triangle");
                         assert_eq!(
-                            shell_of(nearest.1),
+                            shell_of(nearest.0),
                             own,
                             "at {p:?}, bound {bound}: {nearest:?}, {simplification:?}"
                         );

@@ -189,11 +189,12 @@ impl<'a> SurfaceIndex<'a> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    /// A brute-force search over every triangle, for comparison.
-    fn brute(scene: &Scene, p: DVec3, facing: DVec3, radius: f64) -> Option<(u32, f64)> {
+    /// A brute-force search over every triangle, for comparison (also the lib's thin-layer
+    /// test's independent check).
+    pub(crate) fn brute(scene: &Scene, p: DVec3, facing: DVec3, radius: f64) -> Option<(u32, f64)> {
         let mut best: Option<(u32, f64)> = None;
         for (t, tri) in scene.triangles.iter().enumerate() {
             let c = tri
