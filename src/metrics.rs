@@ -481,9 +481,9 @@ fn probes(
                 let mut reference = tonemap.display(linear);
                 // Off its chart's input, the viewer sees this point in front of whatever input
                 // surface is nearest, facing the same way: another part may be nearer.
-                let facing = (b - a).cross(c - a).normalize_or_zero();
                 let other = (at.distance > ON_INPUT_M)
                     .then(|| {
+                        let facing = (b - a).cross(c - a).normalize_or_zero();
                         let radius = at.distance - ON_INPUT_M;
                         index.nearest_facing(p, facing, radius, |t| chart_of[t as usize] != chart)
                     })
@@ -699,13 +699,14 @@ impl ErrorMeter {
                 for (i, probe) in c.probes.iter().enumerate() {
                     let baked = lookup(display, probe.uv);
                     let diff = baked - probe.reference;
-                    squares += diff.length_squared() as f64;
+                    let square = diff.length_squared() as f64;
+                    squares += square;
                     if probe.off_chart {
-                        off_chart.0 += diff.length_squared() as f64;
+                        off_chart.0 += square;
                         off_chart.1 += 1;
                     }
                     let subset = &mut subsets[i % SUBSETS];
-                    subset.0 += diff.length_squared() as f64;
+                    subset.0 += square;
                     subset.1 += 1;
                     worst.push(diff.abs().max_element());
                     let reference = probe.reference_luma;

@@ -101,15 +101,14 @@ pub(super) fn read_scalars(
             .map(|c| c.to_f32(normalized))
             .collect())
     }
-    let (data_type, normalized) = (accessor.data_type(), accessor.normalized());
     check_layout(accessor, semantic, 1, allowed)?;
-    match data_type {
+    match accessor.data_type() {
         DataType::F32 => scalars::<f32>(accessor, buffers, semantic),
         DataType::I8 => scalars::<i8>(accessor, buffers, semantic),
         DataType::U8 => scalars::<u8>(accessor, buffers, semantic),
         DataType::I16 => scalars::<i16>(accessor, buffers, semantic),
         DataType::U16 => scalars::<u16>(accessor, buffers, semantic),
-        DataType::U32 => unreachable!("no attribute admits UNSIGNED_INT ({normalized})"),
+        DataType::U32 => unreachable!("no attribute admits UNSIGNED_INT"),
     }
 }
 
@@ -127,13 +126,22 @@ fn check_layout(
     Err(PrimitiveProblem::AttributeLayout {
         accessor: accessor.index(),
         semantic: semantic.to_string(),
-        found: format!(
-            "{}{} {}",
-            if normalized { "normalized " } else { "" },
-            data_type_name(data_type),
-            dimensions_name(accessor.dimensions())
-        ),
+        found: layout_name(accessor),
     })
+}
+
+/// An accessor's layout as the errors name it: "normalized UNSIGNED_SHORT VEC4".
+pub(super) fn layout_name(accessor: &gltf::Accessor) -> String {
+    format!(
+        "{}{} {}",
+        if accessor.normalized() {
+            "normalized "
+        } else {
+            ""
+        },
+        data_type_name(accessor.data_type()),
+        dimensions_name(accessor.dimensions())
+    )
 }
 
 /// An accessor of `N` components per element (`N` = 2, 3 or 4) as `f32`, dequantised, if

@@ -12,7 +12,7 @@ use gltf::mesh::Mode;
 use rayon::prelude::*;
 
 use super::accessor::{
-    data_type_name, dimensions_name, read_floats, read_indices, read_scalars, Allowed,
+    dimensions_name, layout_name, read_floats, read_indices, read_scalars, Allowed,
 };
 use super::{
     uri, Bounds, Camera, IlluminanceType, Material, MaterialId, Scene, SourceSummary, Texture,
@@ -708,9 +708,9 @@ fn instances(
     let counts: Vec<usize> = [
         translation.as_ref().map(Vec::len),
         scale.as_ref().map(Vec::len),
+        rotation.as_ref().map(Vec::len),
     ]
     .into_iter()
-    .chain([rotation.as_ref().map(Vec::len)])
     .flatten()
     .collect();
     let Some(&count) = counts.first() else {
@@ -954,12 +954,7 @@ impl Reader<'_> {
         let attribute = self.options.attribute.clone();
         let refused = || PrimitiveProblem::IlluminanceType {
             attribute: attribute.clone(),
-            found: format!(
-                "{}{} {}",
-                if normalized { "normalized " } else { "" },
-                data_type_name(data_type),
-                dimensions_name(dimensions)
-            ),
+            found: layout_name(&accessor),
         };
         let buffers = self.buffers;
         let values: Vec<Vec3> = match dimensions {
