@@ -194,8 +194,17 @@ pub enum LoadError {
         needed: u64,
         available: u64,
     },
-    #[error("{path}: requires the glTF extension {name}, which lumatlas does not support")]
+    #[error(
+        "{path}: requires the glTF extension {name}, which lumatlas does not support{}",
+        extension_hint(name)
+    )]
     RequiredExtension { path: PathBuf, name: String },
+    #[error("{path}: {}EXT_meshopt_compression: {reason}", view.map_or(String::new(), |v| format!("bufferView {v} ")))]
+    Meshopt {
+        path: PathBuf,
+        view: Option<usize>,
+        reason: String,
+    },
 }
 
 impl LoadError {
@@ -215,6 +224,19 @@ impl LoadError {
             }
             _ => ErrorKind::InvalidInput,
         }
+    }
+}
+
+/// What to do about an extension lumatlas cannot read, where there is something to do.
+fn extension_hint(name: &str) -> &'static str {
+    match name {
+        "EXT_texture_avif" => {
+            " (no AVIF decoder builds here: convert the textures to PNG, JPEG or WebP first, e.g. `gltf-transform png IN OUT`)"
+        }
+        "KHR_texture_basisu" => {
+            " (KTX2 / Basis Universal textures: convert them to PNG, JPEG or WebP first, e.g. `gltf-transform png IN OUT`)"
+        }
+        _ => "",
     }
 }
 

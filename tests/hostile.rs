@@ -794,9 +794,17 @@ fn bad_files_fail_with_one_clear_line_and_their_exit_code() {
         ),
         ("image_text_png.gltf", 4, &["image 0: cannot decode"]),
         (
-            "meshopt_required.gltf",
+            "meshopt_truncated.gltf",
+            4,
+            &["bufferView 3 EXT_meshopt_compression: the vertex stream is malformed"],
+        ),
+        (
+            "avif_required.gltf",
             5,
-            &["requires the glTF extension EXT_meshopt_compression"],
+            &[
+                "requires the glTF extension EXT_texture_avif",
+                "`gltf-transform png IN OUT`",
+            ],
         ),
     ];
     let bad = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bad");

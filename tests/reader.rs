@@ -563,9 +563,17 @@ const BAD: &[(&str, ErrorKind, &[&str])] = &[
         &["not a valid glTF 2.0 file", "declares a length of 11 bytes"],
     ),
     (
-        "meshopt_required.gltf",
+        "meshopt_truncated.gltf",
+        ErrorKind::InvalidInput,
+        &["bufferView 3 EXT_meshopt_compression: the vertex stream is malformed or truncated"],
+    ),
+    (
+        "avif_required.gltf",
         ErrorKind::Unsupported,
-        &["requires the glTF extension EXT_meshopt_compression"],
+        &[
+            "requires the glTF extension EXT_texture_avif",
+            "convert the textures to PNG, JPEG or WebP first",
+        ],
     ),
     (
         "stride_short.gltf",
@@ -735,4 +743,101 @@ fn every_gpu_instance_is_placed() {
             "{p} turned missing"
         );
     }
+}
+
+/// `data/quad_external.gltf` with every buffer view compressed by EXT_meshopt_compression, as
+/// gltf-transform and gltfpack write it: the compressed bytes in a buffer of their own, the
+/// views' buffer a fallback without data. `cut` truncates the first vertex stream to that many
+/// bytes. Returns the folder and the file.
+fn meshopt_quad(name: &str, cut: Option<usize>) -> (PathBuf, PathBuf) {
+    let (dir, mut json) = quad_variant(name);
+    let plain = std::fs::read(dir.join("quad_external.bin")).unwrap();
+    let mut compressed = Vec::new();
+    for (k, view) in json["bufferViews"]
+        .as_array_mut()
+        .unwrap()
+        .iter_mut()
+        .enumerate()
+    {
+        let (offset, length) = (
+            view["byteOffset"].as_u64().unwrap() as usize,
+            view["byteLength"].as_u64().unwrap() as usize,
+        );
+        let bytes = &plain[offset..offset + length];
+        let words = |b: &[u8]| -> Vec<u32> {
+            b.chunks(4)
+                .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
+                .collect()
+        };
+        let (stream, mode, stride, count) = if view["target"] == 34963 {
+            let indices: Vec<u32> = (bytes.chunks(2))
+                .map(|c| u16::from_le_bytes([c[0], c[1]]) as u32)
+                .collect();
+            let stream = meshopt::encode_index_buffer(&indices, 4).unwrap();
+            (stream, "TRIANGLES", 2, indices.len())
+        } else if length / 4 == 12 {
+            let v: Vec<[u32; 3]> = words(bytes).chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
+            (
+                meshopt::encode_vertex_buffer(&v).unwrap(),
+                "ATTRIBUTES",
+                12,
+                4,
+            )
+        } else {
+            let v: Vec<[u32; 2]> = words(bytes).chunks(2).map(|c| [c[0], c[1]]).collect();
+            (
+                meshopt::encode_vertex_buffer(&v).unwrap(),
+                "ATTRIBUTES",
+                8,
+                4,
+            )
+        };
+        let stream = match cut {
+            Some(cut) if k == 0 => stream[..cut].to_vec(),
+            _ => stream,
+        };
+        view["extensions"] = serde_json::json!({"EXT_meshopt_compression": {
+            "buffer": 1, "byteOffset": compressed.len(), "byteLength": stream.len(),
+            "byteStride": stride, "count": count, "mode": mode}});
+        compressed.extend(&stream);
+        compressed.resize(compressed.len().next_multiple_of(4), 0);
+    }
+    std::fs::write(dir.join("compressed.bin"), &compressed).unwrap();
+    json["buffers"] = serde_json::json!([
+        {"byteLength": plain.len(), "extensions": {"EXT_meshopt_compression": {"fallback": true}}},
+        {"uri": "compressed.bin", "byteLength": compressed.len()}
+    ]);
+    json["extensionsUsed"] = serde_json::json!(["EXT_meshopt_compression"]);
+    json["extensionsRequired"] = serde_json::json!(["EXT_meshopt_compression"]);
+    let path = dir.join("quad_meshopt.gltf");
+    std::fs::write(&path, serde_json::to_vec(&json).unwrap()).unwrap();
+    (dir, path)
+}
+
+/// EXT_meshopt_compression decodes to exactly the uncompressed file's data; a truncated stream
+/// is an error naming the buffer view.
+#[test]
+fn meshopt_compressed_views_read_as_the_uncompressed_file() {
+    let plain = read("data/quad_external.gltf");
+    let (dir, path) = meshopt_quad("meshopt", None);
+    let scene = load(&path, &LoadOptions::default());
+    std::fs::remove_dir_all(&dir).ok();
+    let scene = scene.unwrap();
+    assert_eq!(world(&scene), world(&plain));
+    assert_eq!(scene.vertices.normal, plain.vertices.normal);
+    assert_eq!(scene.vertices.uv, plain.vertices.uv);
+    assert_eq!(scene.vertices.illuminance, plain.vertices.illuminance);
+    let corners = |s: &Scene| s.triangles.iter().map(|t| t.vertices).collect::<Vec<_>>();
+    assert_eq!(corners(&scene), corners(&plain));
+    assert!(scene.warnings.ignored_extensions.is_empty());
+
+    let (dir, path) = meshopt_quad("meshopt_cut", Some(9));
+    let error = load(&path, &LoadOptions::default()).unwrap_err();
+    std::fs::remove_dir_all(&dir).ok();
+    assert_eq!(error.kind(), ErrorKind::InvalidInput);
+    let message = error.to_string();
+    assert!(
+        message.contains("bufferView 0 EXT_meshopt_compression: the vertex stream is malformed"),
+        "{message}"
+    );
 }

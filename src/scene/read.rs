@@ -15,8 +15,8 @@ use super::accessor::{
     dimensions_name, layout_name, read_floats, read_indices, read_scalars, Allowed,
 };
 use super::{
-    uri, Bounds, Camera, IlluminanceType, Material, MaterialId, Scene, SourceSummary, Texture,
-    TextureId, TextureRef, Triangle, Vertices, Warnings, Wrap,
+    meshopt, uri, Bounds, Camera, IlluminanceType, Material, MaterialId, Scene, SourceSummary,
+    Texture, TextureId, TextureRef, Triangle, Vertices, Warnings, Wrap,
 };
 use crate::error::{LoadError, MeshName, PrimitiveProblem};
 
@@ -163,7 +163,8 @@ fn load_into(
     let gltf = parse(&bytes).map_err(parse_error)?;
     let transforms = node_transforms(path, &json, gltf.document.nodes().len())?;
     let document = gltf.document;
-    let buffers = load_buffers(path, &document, gltf.blob)?;
+    let mut buffers = load_buffers(path, &json, &document, gltf.blob)?;
+    meshopt::decompress(path, &json, &mut buffers)?;
 
     // Step 2 - flatten the node hierarchy into (mesh, world matrix) placements, and check the
     // triangles they make against the limit before any geometry is read.
@@ -429,6 +430,7 @@ fn raw_json(path: &Path, bytes: &[u8]) -> Result<serde_json::Value, LoadError> {
 /// Extensions a file may require: they change nothing lumatlas reads (an unlit material's base
 /// colour is still its base colour).
 const SUPPORTED_REQUIRED: &[&str] = &[
+    "EXT_meshopt_compression",
     "KHR_materials_unlit",
     "KHR_mesh_quantization",
     "KHR_texture_transform",
@@ -439,6 +441,7 @@ const SUPPORTED_REQUIRED: &[&str] = &[
 /// not reported as ignored.
 const UNDERSTOOD: &[&str] = &[
     "EXT_mesh_gpu_instancing",
+    "EXT_meshopt_compression",
     "KHR_mesh_quantization",
     "KHR_texture_transform",
 ];
@@ -581,12 +584,26 @@ fn node_transforms(
 
 fn load_buffers(
     path: &Path,
+    json: &serde_json::Value,
     document: &gltf::Document,
     mut blob: Option<Vec<u8>>,
 ) -> Result<Vec<Vec<u8>>, LoadError> {
     document
         .buffers()
         .map(|buffer| {
+            if meshopt::is_fallback(json, buffer.index()) {
+                // Filled by the decoded views; a fallback buffer with data is the uncompressed
+                // copy for readers without the extension, not read.
+                return meshopt::fallback(buffer.length()).ok_or(LoadError::Meshopt {
+                    path: path.to_path_buf(),
+                    view: None,
+                    reason: format!(
+                        "fallback buffer {} declares {} bytes, more than can be allocated",
+                        buffer.index(),
+                        buffer.length()
+                    ),
+                });
+            }
             let data = match buffer.source() {
                 gltf::buffer::Source::Bin => {
                     blob.take().ok_or_else(|| LoadError::MissingBinChunk {

@@ -1,0 +1,785 @@
+#!/usr/bin/env python3
+"""Interop: lumatlas bakes what other people's glTF tools write (npm @gltf-transform/cli, gltfpack).
+
+Usage: "$(scripts/python_env.sh)" scripts/interop.py --lumatlas BIN --tools PREFIX [options]
+  (scripts/interop.sh installs the tools at their pinned versions and runs this.)
+  BIN: the lumatlas binary; PREFIX: the npm prefix holding node_modules/.bin/gltf-transform and
+  node_modules/.bin/gltfpack (and the glTF Transform libraries, for the independent decoder).
+
+For every variant in VARIANTS below: the tool turns a committed sample (or a scene derived from
+one, see INPUTS) into the variant, lumatlas bakes it (`bake V -o OUT -q --atlases 2
+--atlas-size 1024 --no-html`, one bake at a time), and the bake's display is compared with the
+bake of the unprocessed input (the reference) by a measure of our own, on the written files:
+  - SAMPLES area-uniform points on the variant bake's triangles (scene.gltf, world space);
+  - at each, what a viewer shows: the atlas texels sRGB-decoded, looked up bilinearly
+    (clamp-to-edge, as the written sampler says) at the UV interpolated on the triangle, and
+    encoded back to 8-bit levels (0-255, not rounded);
+  - the same at the nearest point of the reference bake's triangles that face the same way
+    (within TOLERANCE_M), and the PSNR over 8-bit levels (peak 255) of the difference.
+The noise floor is that measure between the `--packer rect` bake of the unprocessed input and
+the reference: two good bakes of the same scene that place their texels differently. Points
+with no reference triangle within the tolerance count as unlocated, and the two bakes' surface
+areas are compared, so that missing or extra geometry fails too (a measure from the variant's
+points alone would not see a surface only the reference has).
+
+Compressed variants (Draco, meshopt, WebP) also get a twin: the variant decoded by glTF
+Transform's libraries (Google's draco3dgltf, meshoptimizer's decoder, sharp's libwebp) and
+written uncompressed, baked by lumatlas today. The twin's PSNR against the reference is what the
+compression itself loses (the lossy bars below come from it), and once lumatlas decodes the
+variant itself its bake must match the twin's within the noise floor + 1 dB.
+
+Prints a table and exits 1 when a result does not match its expectation (listed under the
+table), 2 on bad usage, 0 otherwise. Variants marked `pending` wait on a lumatlas change
+(`--allow-pending` reports their mismatches without failing).
+"""
+import argparse
+import hashlib
+import json
+import math
+import os
+import shutil
+import struct
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+sys.path.insert(0, HERE)
+
+import numpy as np  # noqa: E402
+
+from crosscheck import CLAMP, Gltf, OutputScene, bilinear, srgb_decode, srgb_encode  # noqa: E402
+
+# ============================================================================================
+# The variants and what is expected of each: edit here.
+# ============================================================================================
+
+# Steps: GT(subcommand, args...) runs `gltf-transform SUB IN OUT args...`; PACK(args...) runs
+# `gltfpack -i IN -o OUT args...`; PY(function) runs one of the scene edits below (ours).
+# Expectations:
+#   LOSSLESS            bakes (exit 0); PSNR against the reference >= noise floor - FLOOR_MARGIN_DB
+#   LOSSY(db, twin)     bakes; PSNR >= db; with twin=True also the twin check described above
+#   FAILS(code, text)   exits with `code`, the first line of stderr containing `text`
+# pending="...": the lumatlas change the expectation waits for.
+FLOOR_MARGIN_DB = 1.0
+
+# Bakes of the COLOR_0 variants: the illuminance carried as a vertex colour (what gltfpack keeps;
+# it drops custom attributes such as _ILLUMINANCE), 1.0 meaning {scale} lux. See to_color0().
+COLOR0_BAKE = ["--attribute", "COLOR_0", "--illuminance-scale", "{scale}"]
+
+
+def variants():
+    return [
+        # --- geometry encodings, on the Cornell box (its floor is textured, 256x256 tiles) -----
+        V("quantize", "cornell", [GT("quantize")], LOSSLESS),
+        V("meshopt", "cornell", [GT("meshopt")], LOSSLESS, twin=True,
+          pending="EXT_meshopt_compression decoder"),
+        V("draco", "cornell", [GT("draco")], LOSSY(44.0), twin=True,
+          pending="KHR_draco_mesh_compression decoder"),
+        # optimize's defaults simplify the mesh (36,788 triangles to 2,326), so the per-vertex
+        # illuminance is resampled much more coarsely: lossy by construction.
+        V("optimize", "cornell", [GT("optimize")], LOSSY(27.0), twin=True,
+          pending="EXT_meshopt_compression decoder"),
+        V("optimize-nosimplify", "cornell", [GT("optimize", "--simplify", "false")], LOSSLESS, twin=True,
+          pending="EXT_meshopt_compression decoder"),
+        V("weld", "cornell", [GT("weld")], LOSSLESS),
+        V("reorder", "cornell", [GT("reorder")], LOSSLESS),
+        # --- scene graph and data layout, on the rig (the Cornell box with a hierarchy, shared,
+        # duplicated, unused and zero-filled data: see make_rig) ---------------------------------
+        V("instance", "rig", [GT("instance")], LOSSLESS),
+        V("flatten", "rig", [GT("flatten")], LOSSLESS),
+        V("join", "rig", [GT("join")], LOSSLESS),
+        V("dedup", "rig", [GT("dedup")], LOSSLESS),
+        V("prune", "rig", [GT("prune")], LOSSLESS),
+        V("sparse", "rig", [GT("sparse")], LOSSLESS),
+        # --- textures: WebP on the gallery (six base colour textures down to 1-3 mm a texel) ---
+        V("webp", "gallery", [GT("webp")], LOSSY(30.0), twin=True, pending="EXT_texture_webp decoder"),
+        # --- gltfpack: drops _ILLUMINANCE, which lumatlas should say and name gltfpack --------
+        V("gltfpack", "cornell", [PACK()], FAILS(4, "gltfpack"), pending="a gltfpack hint in the missing-attribute error"),
+        V("gltfpack-c", "cornell", [PACK("-c")], FAILS(4, "gltfpack"),
+          pending="EXT_meshopt_compression decoder, then the gltfpack hint"),
+        V("gltfpack-noq", "cornell", [PACK("-noq")], FAILS(4, "gltfpack"), pending="a gltfpack hint in the missing-attribute error"),
+        # --- the way through gltfpack: illuminance as COLOR_0 (float, scaled; see to_color0) ----
+        V("color0-float", "cornell", [PY(to_color0)], LOSSLESS, bake=COLOR0_BAKE),
+        V("color0-quantize", "cornell", [PY(to_color0), GT("quantize")], LOSSY(38.0), bake=COLOR0_BAKE),
+        # gltfpack: 8-bit colour, quantized positions, normals and texture coordinates (the floor's
+        # through KHR_texture_transform), meshes merged.
+        V("color0-gltfpack", "cornell", [PY(to_color0), PACK()], LOSSY(38.0), bake=COLOR0_BAKE),
+        V("color0-gltfpack-c", "cornell", [PY(to_color0), PACK("-c")], LOSSY(38.0), bake=COLOR0_BAKE, twin=True,
+          pending="EXT_meshopt_compression decoder"),
+    ]
+
+
+# Inputs: a committed sample, or a scene made from one by our own edit (then baked as the
+# reference of its variants like a sample).
+INPUTS = {
+    "cornell": ("samples/cornell.glb", None),
+    "room": ("samples/room.glb", None),
+    "gallery": ("samples/gallery.glb", None),
+    "rig": ("samples/cornell.glb", "make_rig"),
+}
+
+BAKE = ["-q", "--atlases", "2", "--atlas-size", "1024", "--no-html"]
+# Every bake but the reference's takes the reference's white point. `--white auto` is the 99th
+# percentile of the quantity at 100,000 area-uniform random points, and where those points fall
+# depends on how the scene is cut into meshes and primitives: on the rig, `join` moved it by
+# +1.1 % (514.3 against 508.5 cd/m2) and `instance` by -0.8 %, which scales the whole display and
+# costs 5-8 dB here although the geometry and illuminance are the same (the --packer rect bake
+# keeps the reference's charts and so its white: the floor does not see this). A misread
+# illuminance, which auto would partly hide, then shows in full.
+PINNED = ["--white", "{white}"]
+SAMPLES = 200_000
+SEED = 7
+# Largest distance from a variant bake's surface to the reference bake's, m. Both lie on the
+# input surface up to lumatlas's simplification (sub-millimetre on these samples).
+TOLERANCE_M = 0.005
+# Points of the variant with no reference triangle within the tolerance, and the relative
+# difference of the two bakes' surface areas, at most (measured: see the report below the table).
+MAX_UNLOCATED = 0.001
+MAX_AREA_CHANGE = 0.005
+# The measure groups its points by cells this size for the bounds queries, m (speed only).
+CELL_M = 0.1
+
+
+# ============================================================================================
+# Plumbing for the table above
+# ============================================================================================
+
+
+@dataclass
+class Expect:
+    kind: str  # "lossless" | "lossy" | "fails"
+    min_psnr: float = None
+    code: int = None
+    text: str = None
+
+    def describe(self):
+        if self.kind == "lossless":
+            return f"bakes, >= floor-{FLOOR_MARGIN_DB:g}dB"
+        if self.kind == "lossy":
+            return f"bakes, lossy >= {self.min_psnr:g}dB"
+        return f"exit {self.code}, '{self.text}'"
+
+
+LOSSLESS = Expect("lossless")
+
+
+def LOSSY(min_psnr):
+    return Expect("lossy", min_psnr=min_psnr)
+
+
+def FAILS(code, text):
+    return Expect("fails", code=code, text=text)
+
+
+@dataclass
+class V:
+    name: str
+    input: str
+    steps: list
+    expect: Expect
+    twin: bool = False
+    bake: list = field(default_factory=list)
+    pending: str = ""
+
+
+def GT(sub, *args):
+    return ("gltf-transform", sub, list(args))
+
+
+def PACK(*args):
+    return ("gltfpack", list(args))
+
+
+def PY(function):
+    return ("python", function)
+
+
+def describe_step(step):
+    if step[0] == "gltf-transform":
+        return " ".join(["gltf-transform", step[1]] + step[2])
+    if step[0] == "gltfpack":
+        return " ".join(["gltfpack"] + step[1])
+    return step[1].__name__
+
+
+# ============================================================================================
+# Scene edits (ours): GLB in, GLB out
+# ============================================================================================
+
+
+def read_glb(path):
+    g = Gltf(path)
+    if len(g.buffers) != 1:
+        raise SystemExit(f"interop: {path}: expected one buffer")
+    return g.doc, bytearray(g.buffers[0])
+
+
+def write_glb(path, doc, binary):
+    while len(binary) % 4:
+        binary.append(0)
+    doc["buffers"] = [{"byteLength": len(binary)}]
+    text = json.dumps(doc, separators=(",", ":")).encode()
+    text += b" " * (-len(text) % 4)
+    out = struct.pack("<III", 0x46546C67, 2, 12 + 8 + len(text) + 8 + len(binary))
+    out += struct.pack("<II", len(text), 0x4E4F534A) + text
+    out += struct.pack("<II", len(binary), 0x004E4942) + bytes(binary)
+    with open(path, "wb") as f:
+        f.write(out)
+
+
+def add_view(doc, binary, data, target=None):
+    while len(binary) % 4:
+        binary.append(0)
+    view = {"buffer": 0, "byteOffset": len(binary), "byteLength": len(data)}
+    if target is not None:
+        view["target"] = target
+    binary.extend(data)
+    doc["bufferViews"].append(view)
+    return len(doc["bufferViews"]) - 1
+
+
+def add_float_accessor(doc, binary, array, kind):
+    array = np.ascontiguousarray(array, dtype="<f4")
+    view = add_view(doc, binary, array.tobytes(), 34962)
+    accessor = {"bufferView": view, "componentType": 5126, "count": len(array), "type": kind}
+    if kind == "VEC3":
+        accessor["min"] = array.min(axis=0).tolist()
+        accessor["max"] = array.max(axis=0).tolist()
+    doc["accessors"].append(accessor)
+    return len(doc["accessors"]) - 1
+
+
+def copy_accessor(doc, binary, index):
+    """A new accessor (and buffer view) with the same bytes as accessor `index`."""
+    a = dict(doc["accessors"][index])
+    v = doc["bufferViews"][a["bufferView"]]
+    start = v.get("byteOffset", 0)
+    a["bufferView"] = add_view(doc, binary, bytes(binary[start : start + v["byteLength"]]), v.get("target"))
+    doc["accessors"].append(a)
+    return len(doc["accessors"]) - 1
+
+
+def read_accessor(doc, binary, index):
+    g = Gltf.__new__(Gltf)
+    g.doc, g.buffers = doc, [bytes(binary)]
+    return g.accessor(index)
+
+
+def quat_y(degrees):
+    h = math.radians(degrees) / 2
+    return [0.0, math.sin(h), 0.0, math.cos(h)]
+
+
+def make_rig(src, dst, context):
+    """The Cornell box with work for the graph tools (their output on the sample as committed is
+    byte-identical to `gltf-transform copy`'s, a test of nothing):
+    - a hierarchy: the box and blocks under a rotated, translated "Rig" node (flatten, join);
+    - the Blocks mesh on five more nodes in a rotated, scaled group outside the box (instance,
+      join);
+    - "BlocksDup" in front of the box: the blocks again through byte-identical copies of their
+      accessors and material, and the floor through a copy of its material, texture and image
+      (dedup);
+    - "BlocksDark" behind the box: the blocks' geometry, illuminance zero on every vertex not
+      facing up (more than a third of them: sparse);
+    - a node outside the scene with a mesh, an unused material and texture (prune; lumatlas
+      must not bake the node either)."""
+    doc, binary = read_glb(src)
+    names = {n.get("name"): i for i, n in enumerate(doc["nodes"])}
+    box, blocks = names["Box"], names["Blocks"]
+    blocks_mesh = doc["nodes"][blocks]["mesh"]
+    nodes, meshes, materials = doc["nodes"], doc["meshes"], doc["materials"]
+
+    def node(**kw):
+        nodes.append(kw)
+        return len(nodes) - 1
+
+    def mesh(name, primitives):
+        meshes.append({"name": name, "primitives": primitives})
+        return len(meshes) - 1
+
+    prim = meshes[blocks_mesh]["primitives"][0]
+    # The copies, in a group: world spacing 1.92 m along the group's x, the blocks 1.42 m wide.
+    copies = [node(name=f"Copy{k}", mesh=blocks_mesh, translation=[2.4 * k, 0.0, 0.0]) for k in range(5)]
+    group = node(name="Copies", translation=[3.0, 0.0, 0.0], rotation=quat_y(-20.0), scale=[0.8, 0.8, 0.8],
+                 children=copies)
+    # Byte-identical duplicates.
+    dup_attributes = {k: copy_accessor(doc, binary, a) for k, a in prim["attributes"].items()}
+    materials.append(dict(materials[prim["material"]]))
+    dup_prim = {"attributes": dup_attributes, "indices": copy_accessor(doc, binary, prim["indices"]),
+                "material": len(materials) - 1}
+    dup = node(name="Dup", mesh=mesh("BlocksDup", [dup_prim]), translation=[0.0, 0.0, 3.0])
+    floor = next(p for p in meshes[doc["nodes"][box]["mesh"]]["primitives"]
+                 if "baseColorTexture" in materials[p["material"]].get("pbrMetallicRoughness", {}))
+    image = doc["images"][0]
+    iv = doc["bufferViews"][image["bufferView"]]
+    image_bytes = bytes(binary[iv.get("byteOffset", 0) : iv.get("byteOffset", 0) + iv["byteLength"]])
+    doc["images"].append({"bufferView": add_view(doc, binary, image_bytes), "mimeType": image["mimeType"]})
+    doc["textures"].append(dict(doc["textures"][0], source=len(doc["images"]) - 1))
+    m = json.loads(json.dumps(materials[floor["material"]]))
+    m["pbrMetallicRoughness"]["baseColorTexture"]["index"] = len(doc["textures"]) - 1
+    materials.append(m)
+    floor["material"] = len(materials) - 1
+    # Zero-filled illuminance.
+    normal = read_accessor(doc, binary, prim["attributes"]["NORMAL"])
+    e = read_accessor(doc, binary, prim["attributes"]["_ILLUMINANCE"]).astype(np.float64)
+    e[normal[:, 1] < 0.5] = 0.0
+    dark_attributes = dict(prim["attributes"], _ILLUMINANCE=add_float_accessor(doc, binary, e, "VEC3"))
+    dark = node(name="Dark", mesh=mesh("BlocksDark", [dict(prim, attributes=dark_attributes)]),
+                translation=[0.0, 0.0, -3.0])
+    # Unused: a material, a texture, a mesh on a node that no scene holds (inside the box).
+    materials.append({"name": "Unused", "pbrMetallicRoughness": {"baseColorFactor": [0.2, 0.4, 0.9, 1.0]}})
+    doc["textures"].append({"source": 0})
+    orphan = mesh("Orphan", [dict(prim, material=len(materials) - 1)])
+    node(name="OrphanNode", mesh=orphan, translation=[0.0, 1.0, 0.0])
+    rig = node(name="Rig", translation=[0.5, 0.0, -1.0], rotation=quat_y(30.0),
+               children=[box, blocks, group, dup, dark])
+    scene = doc["scenes"][doc.get("scene", 0)]
+    scene["nodes"] = [rig] + [n for n in scene["nodes"] if n not in (box, blocks)]
+    write_glb(dst, doc, binary)
+
+
+def to_color0(src, dst, context):
+    """_ILLUMINANCE as COLOR_0, linear as glTF defines vertex colours: E / scale clipped to
+    [0, 1] in normalized UNSIGNED_SHORT VEC3 (lumatlas applies --illuminance-scale to normalized
+    integers only; 16 bits step 0.026 lux on the Cornell box, a lossless control for the 8-bit
+    variants), scale = pi * white (the reference bake's white point, cd/m2): at a base colour of
+    at most 1 every illuminance above scale displays as white under the linear tone map, so the
+    clipping shows nowhere. Baked with COLOR0_BAKE."""
+    doc, binary = read_glb(src)
+    scale = context["scale"]
+    for mesh in doc["meshes"]:
+        for prim in mesh["primitives"]:
+            attributes = prim["attributes"]
+            if "_ILLUMINANCE" not in attributes:
+                continue
+            e = read_accessor(doc, binary, attributes.pop("_ILLUMINANCE")).astype(np.float64)
+            if e.shape[1] == 1:
+                e = np.repeat(e, 3, axis=1)
+            c = np.round(np.clip(e[:, :3] / scale, 0, 1) * 65535).astype("<u2")
+            view = add_view(doc, binary, c.tobytes(), 34962)
+            doc["accessors"].append(
+                {"bufferView": view, "componentType": 5123, "normalized": True, "count": len(c), "type": "VEC3"}
+            )
+            attributes["COLOR_0"] = len(doc["accessors"]) - 1
+    write_glb(dst, doc, binary)
+
+
+EDITS = {"make_rig": make_rig}
+
+# The independent decoder: glTF Transform's reader with Google's Draco decoder and
+# meshoptimizer's, WebP images turned into PNG by sharp (libwebp), written without the
+# compression extensions.
+DECODE_JS = r"""
+const { NodeIO } = require('@gltf-transform/core');
+const { ALL_EXTENSIONS } = require('@gltf-transform/extensions');
+const draco3d = require('draco3dgltf');
+const { MeshoptDecoder } = require('meshoptimizer');
+const sharp = require('sharp');
+(async () => {
+  const [input, output] = process.argv.slice(2);
+  await MeshoptDecoder.ready;
+  const io = new NodeIO().registerExtensions(ALL_EXTENSIONS).registerDependencies({
+    'draco3d.decoder': await draco3d.createDecoderModule(),
+    'meshopt.decoder': MeshoptDecoder,
+  });
+  const doc = await io.read(input);
+  for (const texture of doc.getRoot().listTextures()) {
+    if (texture.getMimeType() === 'image/webp') {
+      texture.setImage(new Uint8Array(await sharp(Buffer.from(texture.getImage())).png().toBuffer()));
+      texture.setMimeType('image/png');
+      if (texture.getURI()) texture.setURI(texture.getURI().replace(/\.webp$/i, '.png'));
+    }
+  }
+  const drop = ['KHR_draco_mesh_compression', 'EXT_meshopt_compression', 'EXT_texture_webp'];
+  for (const ext of doc.getRoot().listExtensionsUsed()) {
+    if (drop.includes(ext.extensionName)) ext.dispose();
+  }
+  await io.write(output, doc);
+})().catch((e) => { console.error(String(e)); process.exit(1); });
+"""
+
+
+# ============================================================================================
+# The measure
+# ============================================================================================
+
+
+class Bake:
+    """A bake's scene.gltf as a viewer shows it: world triangles, their UVs, the atlases."""
+
+    def __init__(self, outdir):
+        out = OutputScene(outdir)
+        self.corners = out.corners
+        self.uv = out.uv
+        self.atlas = out.atlas
+        decode = srgb_decode(np.arange(256) / 255.0)
+        self.linear = [decode[image] for _, image in out.atlases]
+        cross = np.cross(self.corners[:, 1] - self.corners[:, 0], self.corners[:, 2] - self.corners[:, 0])
+        self.double_area = np.linalg.norm(cross, axis=1)
+        self.normal = cross / np.maximum(self.double_area, 1e-30)[:, None]
+        self.area = float(self.double_area.sum() / 2)
+        self._tree = None
+
+    def display(self, face, bary):
+        """8-bit levels (not rounded) shown at barycentric points of triangles `face`."""
+        uv = np.einsum("ni,nij->nj", bary, self.uv[face])
+        linear = np.empty((len(face), 3))
+        for a, image in enumerate(self.linear):
+            sel = self.atlas[face] == a
+            linear[sel] = bilinear(image, uv[sel], CLAMP, CLAMP)
+        return srgb_encode(np.clip(linear, 0.0, 1.0)) * 255.0
+
+    def sample(self, n, seed):
+        rng = np.random.default_rng(seed)
+        p = self.double_area / self.double_area.sum()
+        face = rng.choice(len(p), size=n, p=p)
+        r1, r2 = rng.random(n), rng.random(n)
+        s = np.sqrt(r1)
+        bary = np.stack([1 - s, s * (1 - r2), s * r2], axis=1)
+        points = np.einsum("ni,nij->nj", bary, self.corners[face])
+        return face, bary, points
+
+    def nearest(self, other, face, points, tolerance):
+        """For each of `points` (on triangles `face` of the bake `other`), the closest point of
+        this bake's triangles that face the same way (normals within 60 degrees) within
+        `tolerance`: (point indices found, triangle, barycentric). Candidates per triangle of
+        `other`: this bake's triangles whose bounds meet its bounds grown by the tolerance
+        (rtree); then per point the candidates whose plane is within the tolerance, the nearest
+        of those the point projects into, else the exact closest point (trimesh)."""
+        import trimesh
+
+        if self._tree is None:
+            c = self.corners
+            self._tree = trimesh.util.bounds_tree(np.concatenate([c.min(axis=1), c.max(axis=1)], axis=1))
+        # Group the points by their triangle and a cell of CELL_M: one bounds query per group.
+        cell = np.floor(points / CELL_M).astype(np.int64)
+        cell -= cell.min(axis=0)
+        key = ((face.astype(np.int64) * (cell[:, 0].max() + 1) + cell[:, 0]) * (cell[:, 1].max() + 1) + cell[:, 1]) \
+            * (cell[:, 2].max() + 1) + cell[:, 2]
+        order = np.argsort(key, kind="stable")
+        first_of = np.flatnonzero(np.r_[True, key[order][1:] != key[order][:-1]])
+        group = np.empty(len(points), dtype=np.int64)
+        group[order] = np.repeat(np.arange(len(first_of)), np.diff(np.r_[first_of, len(points)]))
+        lo = np.minimum.reduceat(points[order], first_of)
+        hi = np.maximum.reduceat(points[order], first_of)
+        gface = face[order][first_of]
+        tri, counts = self._tree.intersection_v(lo - tolerance, hi + tolerance)
+        owner = np.repeat(np.arange(len(first_of)), counts.astype(np.int64))
+        tri = tri.astype(np.int64)
+        facing = np.einsum("ij,ij->i", other.normal[gface[owner]], self.normal[tri]) > 0.5
+        owner, tri = owner[facing], tri[facing]  # sorted by owner already
+        start = np.searchsorted(owner, np.arange(len(first_of)))
+        count = np.searchsorted(owner, np.arange(len(first_of)), side="right") - start
+        n = count[group]
+        pidx = np.repeat(np.arange(len(points)), n)
+        offset = np.arange(len(pidx)) - np.repeat(np.cumsum(n) - n, n)
+        ids = tri[start[group][pidx] + offset]
+        # Planes within the tolerance; inside the triangle: the projection is the closest point.
+        p = points[pidx]
+        d = np.einsum("ij,ij->i", p - self.corners[ids, 0], self.normal[ids])
+        near = np.abs(d) <= tolerance
+        pidx, ids, p, d = pidx[near], ids[near], p[near], d[near]
+        projected = p - d[:, None] * self.normal[ids]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            b = trimesh.triangles.points_to_barycentric(self.corners[ids], projected)
+        inside = (b >= -1e-9).all(axis=1)
+        dist = np.abs(d)
+        # A point inside a candidate at plane distance |d| needs no exact distance to the others
+        # whose plane distance (a lower bound of their distance) is not below it (0.1 um slack).
+        best = np.full(len(points), np.inf)
+        np.minimum.at(best, pidx[inside], dist[inside])
+        keep = inside | (dist < best[pidx] - 1e-7)
+        pidx, ids, p, dist, inside, projected = pidx[keep], ids[keep], p[keep], dist[keep], inside[keep], projected[keep]
+        outside = ~inside
+        closest = projected
+        if outside.any():
+            closest[outside] = trimesh.triangles.closest_point(self.corners[ids[outside]], p[outside])
+            dist[outside] = np.linalg.norm(closest[outside] - p[outside], axis=1)
+        order = np.lexsort((dist, pidx))
+        pidx, ids, dist, closest = pidx[order], ids[order], dist[order], closest[order]
+        first = np.ones(len(pidx), dtype=bool)
+        first[1:] = pidx[1:] != pidx[:-1]
+        first &= dist <= tolerance
+        pidx, ids, closest = pidx[first], ids[first], closest[first]
+        b = trimesh.triangles.points_to_barycentric(self.corners[ids], closest)
+        b = np.clip(b, 0.0, 1.0)
+        b /= b.sum(axis=1, keepdims=True)
+        return pidx, ids, b
+
+
+def compare(variant, reference, samples=SAMPLES, seed=SEED, tolerance=TOLERANCE_M):
+    """PSNR (8-bit levels) of the variant bake's display against the reference bake's at the
+    nearest point; sampling noise (1 sigma, delta method), unlocated fraction, area change."""
+    face, bary, points = variant.sample(samples, seed)
+    shown = variant.display(face, bary)
+    found, rface, rbary = reference.nearest(variant, face, points, tolerance)
+    diff = shown[found] - reference.display(rface, rbary)
+    squares = (diff**2).sum(axis=1)
+    mse = squares.mean() / 3 if len(squares) else float("inf")
+    psnr = 99.0 if mse == 0 else min(99.0, 10 * math.log10(255.0**2 / mse))
+    sigma = 10 / math.log(10) * squares.std() / max(squares.mean(), 1e-30) / math.sqrt(max(1, len(squares)))
+    return {
+        "psnr": psnr,
+        "sigma": float(sigma),
+        "unlocated": 1 - len(found) / samples,
+        "area_change": variant.area / reference.area - 1,
+        "p999": float(np.quantile(np.abs(diff).max(axis=1), 0.999)) if len(diff) else float("nan"),
+    }
+
+
+# ============================================================================================
+# Running it
+# ============================================================================================
+
+
+def same_output(a, b):
+    """Whether two bakes wrote the same scene.gltf, scene.bin and atlases, byte for byte."""
+    def files(d):
+        return sorted(f for f in os.listdir(d) if f.startswith("atlas_") or f in ("scene.gltf", "scene.bin"))
+
+    if files(a) != files(b):
+        return False
+    return all(open(os.path.join(a, f), "rb").read() == open(os.path.join(b, f), "rb").read() for f in files(a))
+
+
+class Runner:
+    def __init__(self, args):
+        self.args = args
+        self.work = args.workdir
+        self.bin = os.path.abspath(args.lumatlas)
+        self.tools = os.path.abspath(args.tools)
+        self.cache = {}  # (sha256 of the file, bake args) -> (rc, stderr, outdir)
+        self.bakes = {}  # outdir -> Bake
+        self.references = {}
+        self.bake_count = 0
+        self.bake_seconds = 0.0
+        self.tool_seconds = 0.0
+        self.measure_seconds = 0.0
+        self.decoder = os.path.join(self.work, "decode.cjs")
+        with open(self.decoder, "w") as f:
+            f.write(DECODE_JS)
+
+    def run_tool(self, argv, log):
+        t0 = time.time()
+        env = dict(os.environ, NODE_PATH=os.path.join(self.tools, "node_modules"))
+        p = subprocess.run(argv, capture_output=True, text=True, env=env)
+        self.tool_seconds += time.time() - t0
+        with open(log, "a") as f:
+            f.write("$ " + " ".join(argv) + "\n" + p.stdout + p.stderr)
+        return p.returncode, (p.stderr.strip().splitlines() or p.stdout.strip().splitlines() or [""])[-1]
+
+    def bake(self, path, extra, tag):
+        """(rc, first stderr line, outdir); identical files with identical options bake once."""
+        digest = hashlib.sha256(open(path, "rb").read()).hexdigest()
+        key = (digest, tuple(extra))
+        if key in self.cache:
+            return self.cache[key]
+        outdir = os.path.join(self.work, "bake_" + tag)
+        t0 = time.time()
+        p = subprocess.run([self.bin, "bake", path, "-o", outdir] + BAKE + list(extra), capture_output=True, text=True)
+        self.bake_seconds += time.time() - t0
+        self.bake_count += 1
+        first = (p.stderr.strip().splitlines() or [""])[0]
+        self.cache[key] = (p.returncode, first, outdir)
+        return self.cache[key]
+
+    def load(self, outdir):
+        if outdir not in self.bakes:
+            self.bakes[outdir] = Bake(outdir)
+        return self.bakes[outdir]
+
+    def measure(self, variant_dir, reference_dir):
+        if same_output(variant_dir, reference_dir):
+            return {"psnr": 99.0, "sigma": 0.0, "unlocated": 0.0, "area_change": 0.0, "p999": 0.0, "identical": True}
+        t0 = time.time()
+        m = compare(self.load(variant_dir), self.load(reference_dir), self.args.samples)
+        self.measure_seconds += time.time() - t0
+        return m
+
+    def reference(self, name):
+        """The input file, its reference bake, the floor (the --packer rect bake against it)."""
+        if name in self.references:
+            return self.references[name]
+        sample, edit = INPUTS[name]
+        path = os.path.join(ROOT, sample)
+        if edit is not None:
+            made = os.path.join(self.work, f"{name}.glb")
+            EDITS[edit](path, made, {})
+            path = made
+        rc, err, ref = self.bake(path, [], f"{name}_reference")
+        if rc != 0:
+            raise SystemExit(f"interop: the reference bake of {name} failed (exit {rc}): {err}")
+        report = json.load(open(os.path.join(ref, "report.json")))
+        white = float(report["tonemap"]["white"])
+        pinned = [a.format(white=f"{white:.9g}") for a in PINNED]
+        rc, err, rect = self.bake(path, ["--packer", "rect"] + pinned, f"{name}_rect")
+        if rc != 0:
+            raise SystemExit(f"interop: the --packer rect bake of {name} failed (exit {rc}): {err}")
+        floor = self.measure(rect, ref)
+        self.references[name] = {
+            "path": path, "dir": ref, "floor": floor, "white": white, "scale": math.pi * white,
+            "self_psnr": report["error"]["psnr"],
+        }
+        return self.references[name]
+
+    def variant(self, v):
+        ref = self.reference(v.input)
+        result = {"name": v.name, "input": v.input, "steps": " | ".join(describe_step(s) for s in v.steps)}
+        log = os.path.join(self.work, f"{v.name}.log")
+        current = ref["path"]
+        for k, step in enumerate(v.steps):
+            out = os.path.join(self.work, f"{v.name}.{k}.glb")
+            if step[0] == "python":
+                step[1](current, out, ref)
+            else:
+                if step[0] == "gltf-transform":
+                    argv = [os.path.join(self.tools, "node_modules/.bin/gltf-transform"), step[1], current, out] + step[2]
+                else:
+                    argv = [os.path.join(self.tools, "node_modules/.bin/gltfpack"), "-i", current, "-o", out] + step[1]
+                rc, last = self.run_tool(argv, log)
+                if rc != 0 or not os.path.isfile(out):
+                    result.update(rc=None, err=f"{describe_step(step)} failed (exit {rc}): {last}")
+                    return result
+            current = out
+        extra = [a.format(scale=f"{ref['scale']:.9g}", white=f"{ref['white']:.9g}") for a in PINNED + v.bake]
+        rc, err, outdir = self.bake(current, extra, v.name)
+        result.update(rc=rc, err=err, size=os.path.getsize(current))
+        if rc == 0:
+            result["m"] = self.measure(outdir, ref["dir"])
+        if v.twin:
+            twin = os.path.join(self.work, f"{v.name}.decoded.glb")
+            trc, last = self.run_tool(["node", self.decoder, current, twin], log)
+            if trc != 0:
+                result["twin_err"] = f"the independent decoder failed: {last}"
+                return result
+            trc, terr, tdir = self.bake(twin, extra, v.name + "_decoded")
+            if trc != 0:
+                result["twin_err"] = f"the bake of the decoded twin failed (exit {trc}): {terr}"
+                return result
+            result["twin"] = self.measure(tdir, ref["dir"])
+            if rc == 0:
+                result["vs_twin"] = self.measure(outdir, tdir)
+        return result
+
+
+def verdict(v, r, floor):
+    """A list of what does not match the expectation (empty: it matches)."""
+    e = v.expect
+    problems = []
+    if r.get("rc") is None:
+        return [r["err"]]
+    if e.kind == "fails":
+        if r["rc"] != e.code:
+            problems.append(f"exit {r['rc']}, expected {e.code}" + (f" ({r['err']})" if r["err"] else ""))
+        elif e.text.lower() not in r["err"].lower():
+            problems.append(f"message lacks '{e.text}': {r['err']}")
+        return problems
+    if r["rc"] != 0:
+        return [f"exit {r['rc']}: {r['err']}"]
+    m = r["m"]
+    bar = floor["psnr"] - FLOOR_MARGIN_DB if e.kind == "lossless" else e.min_psnr
+    if m["psnr"] < bar:
+        problems.append(f"PSNR {m['psnr']:.2f} dB < {bar:.2f} dB")
+    if m["unlocated"] > MAX_UNLOCATED:
+        problems.append(f"{m['unlocated']:.2%} of its points are not on the reference's surface")
+    if abs(m["area_change"]) > MAX_AREA_CHANGE:
+        problems.append(f"surface area {m['area_change']:+.2%} against the reference")
+    if v.twin:
+        if "twin_err" in r:
+            problems.append(r["twin_err"])
+        elif r["vs_twin"]["psnr"] < floor["psnr"] - FLOOR_MARGIN_DB:
+            problems.append(
+                f"against the independently decoded twin {r['vs_twin']['psnr']:.2f} dB < "
+                f"{floor['psnr'] - FLOOR_MARGIN_DB:.2f} dB (floor - {FLOOR_MARGIN_DB:g})"
+            )
+    return problems
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--lumatlas", required=True, help="the lumatlas binary")
+    parser.add_argument("--tools", required=True, help="npm prefix with gltf-transform and gltfpack")
+    parser.add_argument("--workdir", help="folder for the variants and bakes (default: a new temporary one)")
+    parser.add_argument("--keep", action="store_true", help="keep the work folder when everything matches")
+    parser.add_argument("--only", help="comma-separated variant names to run")
+    parser.add_argument("--samples", type=int, default=SAMPLES, help=f"points per comparison (default {SAMPLES})")
+    parser.add_argument("--allow-pending", action="store_true",
+                        help="report mismatches of variants marked pending without failing")
+    parser.add_argument("--json", help="also write the results here")
+    args = parser.parse_args()
+    for tool in ("gltf-transform", "gltfpack"):
+        if not os.access(os.path.join(args.tools, "node_modules/.bin", tool), os.X_OK):
+            parser.error(f"--tools {args.tools}: no node_modules/.bin/{tool} (scripts/interop.sh installs it)")
+    if not os.access(args.lumatlas, os.X_OK):
+        parser.error(f"--lumatlas {args.lumatlas}: not an executable")
+    chosen = variants()
+    if args.only:
+        names = args.only.split(",")
+        unknown = set(names) - {v.name for v in chosen}
+        if unknown:
+            parser.error(f"--only: unknown variants {', '.join(sorted(unknown))}")
+        chosen = [v for v in chosen if v.name in names]
+    temporary = args.workdir is None
+    args.workdir = args.workdir or tempfile.mkdtemp(prefix="lumatlas-interop-")
+    os.makedirs(args.workdir, exist_ok=True)
+    t0 = time.time()
+    runner = Runner(args)
+    results = []
+    for v in chosen:
+        t = time.time()
+        r = runner.variant(v)
+        r["seconds"] = time.time() - t
+        r["problems"] = verdict(v, r, runner.references[v.input]["floor"])
+        results.append(r)
+        print(f"interop: {v.name}: {'ok' if not r['problems'] else 'MISMATCH'} ({r['seconds']:.1f} s)", file=sys.stderr)
+    total = time.time() - t0
+
+    print("Noise floors (--packer rect bake against the reference, same measure):")
+    for name, ref in runner.references.items():
+        f = ref["floor"]
+        print(f"  {name:8s} {f['psnr']:6.2f} dB (sigma {f['sigma']:.2f}, unlocated {f['unlocated']:.3%}, "
+              f"area {f['area_change']:+.3%}); the reference's own report.json error: {ref['self_psnr']:.2f} dB")
+    header = f"{'variant':20s} {'input':8s} {'exit':>4s} {'PSNR':>6s} {'twin':>6s} {'vs twin':>7s}  {'expected':28s} verdict"
+    print(header)
+    print("-" * len(header))
+    failures = 0
+    for v, r in zip(chosen, results):
+        m, tw, vt = r.get("m"), r.get("twin"), r.get("vs_twin")
+        cell = lambda x: f"{x['psnr']:6.2f}" if x else f"{'-':>6s}"  # noqa: E731
+        ok = not r["problems"]
+        if ok:
+            word = "ok"
+        elif v.pending and args.allow_pending:
+            word = "PENDING"
+        else:
+            word = "MISMATCH" + (" (pending)" if v.pending else "")
+            failures += 1
+        rc = "-" if r.get("rc") is None else str(r["rc"])
+        print(f"{v.name:20s} {v.input:8s} {rc:>4s} {cell(m)} {cell(tw)} {cell(vt):>7s}  {v.expect.describe():28s} {word}")
+        if r.get("err") and r.get("rc") != 0:
+            print(f"{'':34s}stderr: {r['err'][:150]}")
+    print(f"PSNR: the variant's bake against the reference bake, dB; twin: the variant decoded by glTF "
+          f"Transform, baked, against the reference; vs twin: the variant's bake against the twin's. "
+          f"{args.samples} points each.")
+    mismatched = [(v, r) for v, r in zip(chosen, results) if r["problems"]]
+    if mismatched:
+        print("Mismatches:")
+        for v, r in mismatched:
+            print(f"  {v.name}: {'; '.join(r['problems'])}" + (f" [pending: {v.pending}]" if v.pending else ""))
+    print(f"Runtime {total:.1f} s: {runner.bake_count} bakes {runner.bake_seconds:.1f} s, tools "
+          f"{runner.tool_seconds:.1f} s, measures {runner.measure_seconds:.1f} s. Work folder: {args.workdir}")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"floors": {k: r["floor"] for k, r in runner.references.items()}, "results": results,
+                       "seconds": total}, f, indent=1, default=str)
+    if failures == 0 and temporary and not args.keep:
+        shutil.rmtree(args.workdir, ignore_errors=True)
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
