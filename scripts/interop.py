@@ -342,15 +342,37 @@ def make_rig(src, dst, context):
     write_glb(dst, doc, binary)
 
 
+def color0_scale(doc, binary, white):
+    """The smallest illuminance `scale` whose clipping shows nowhere under the linear tone map
+    with this white point (cd/m2, luminance): a vertex of a primitive whose base colour is at
+    least rho (every channel, textures included) displays white once E >= pi * white / rho, so
+    scale = max over primitives of min(their largest E, pi * white / rho). (pi * white alone
+    would darken the ceiling over the Cornell box's lamp: 39.4 dB with 16 bits.)"""
+    g = Gltf.__new__(Gltf)
+    g.doc, g.buffers = doc, [bytes(binary)]
+    scale = 0.0
+    for mesh in doc["meshes"]:
+        for prim in mesh["primitives"]:
+            if "_ILLUMINANCE" not in prim["attributes"]:
+                continue
+            pbr = doc["materials"][prim["material"]].get("pbrMetallicRoughness", {}) if "material" in prim else {}
+            rho = min(pbr.get("baseColorFactor", [1, 1, 1, 1])[:3])
+            if "baseColorTexture" in pbr:
+                image = np.asarray(g.image(doc["textures"][pbr["baseColorTexture"]["index"]]["source"]))
+                rho *= float(srgb_decode(image.min() / 255.0))
+            e = g.accessor(prim["attributes"]["_ILLUMINANCE"]).max()
+            scale = max(scale, min(float(e), math.pi * white / max(rho, 1e-6)))
+    return scale
+
+
 def to_color0(src, dst, context):
     """_ILLUMINANCE as COLOR_0, linear as glTF defines vertex colours: E / scale clipped to
     [0, 1] in normalized UNSIGNED_SHORT VEC3 (lumatlas applies --illuminance-scale to normalized
-    integers only; 16 bits step 0.026 lux on the Cornell box, a lossless control for the 8-bit
-    variants), scale = pi * white (the reference bake's white point, cd/m2): at a base colour of
-    at most 1 every illuminance above scale displays as white under the linear tone map, so the
-    clipping shows nowhere. Baked with COLOR0_BAKE."""
+    integers only; 16 bits step 0.035 lux on the Cornell box: a lossless control for the 8-bit
+    variants), scale from color0_scale() and the reference bake's white point, so the clipping
+    shows nowhere. Baked with COLOR0_BAKE; sets context["color0_scale"]."""
     doc, binary = read_glb(src)
-    scale = context["scale"]
+    scale = context["color0_scale"] = color0_scale(doc, binary, context["white"])
     for mesh in doc["meshes"]:
         for prim in mesh["primitives"]:
             attributes = prim["attributes"]
@@ -555,6 +577,7 @@ class Runner:
         self.cache = {}  # (sha256 of the file, bake args) -> (rc, stderr, outdir)
         self.bakes = {}  # outdir -> Bake
         self.references = {}
+        self.counter = 1
         self.bake_count = 0
         self.bake_seconds = 0.0
         self.tool_seconds = 0.0
@@ -583,7 +606,7 @@ class Runner:
         p = subprocess.run([self.bin, "bake", path, "-o", outdir] + BAKE + list(extra), capture_output=True, text=True)
         self.bake_seconds += time.time() - t0
         self.bake_count += 1
-        first = (p.stderr.strip().splitlines() or [""])[0]
+        first = (p.stderr.strip().splitlines() or [""])[0].replace(path, "INPUT")
         self.cache[key] = (p.returncode, first, outdir)
         return self.cache[key]
 
@@ -621,7 +644,7 @@ class Runner:
             raise SystemExit(f"interop: the --packer rect bake of {name} failed (exit {rc}): {err}")
         floor = self.measure(rect, ref)
         self.references[name] = {
-            "path": path, "dir": ref, "floor": floor, "white": white, "scale": math.pi * white,
+            "path": path, "dir": ref, "floor": floor, "white": white,
             "self_psnr": report["error"]["psnr"],
         }
         return self.references[name]
@@ -629,10 +652,14 @@ class Runner:
     def variant(self, v):
         ref = self.reference(v.input)
         result = {"name": v.name, "input": v.input, "steps": " | ".join(describe_step(s) for s in v.steps)}
-        log = os.path.join(self.work, f"{v.name}.log")
+        # Files are named by the variant's position, not its name: an error message quoting the
+        # path must not match an expected text ("gltfpack") by accident.
+        tag = f"v{self.counter:02d}"
+        self.counter += 1
+        log = os.path.join(self.work, f"{tag}.log")
         current = ref["path"]
         for k, step in enumerate(v.steps):
-            out = os.path.join(self.work, f"{v.name}.{k}.glb")
+            out = os.path.join(self.work, f"{tag}.{k}.glb")
             if step[0] == "python":
                 step[1](current, out, ref)
             else:
@@ -645,18 +672,19 @@ class Runner:
                     result.update(rc=None, err=f"{describe_step(step)} failed (exit {rc}): {last}")
                     return result
             current = out
-        extra = [a.format(scale=f"{ref['scale']:.9g}", white=f"{ref['white']:.9g}") for a in PINNED + v.bake]
-        rc, err, outdir = self.bake(current, extra, v.name)
+        extra = [a.format(scale=f"{ref.get('color0_scale', 1.0):.9g}", white=f"{ref['white']:.9g}")
+                 for a in PINNED + v.bake]
+        rc, err, outdir = self.bake(current, extra, tag)
         result.update(rc=rc, err=err, size=os.path.getsize(current))
         if rc == 0:
             result["m"] = self.measure(outdir, ref["dir"])
         if v.twin:
-            twin = os.path.join(self.work, f"{v.name}.decoded.glb")
+            twin = os.path.join(self.work, f"{tag}.decoded.glb")
             trc, last = self.run_tool(["node", self.decoder, current, twin], log)
             if trc != 0:
                 result["twin_err"] = f"the independent decoder failed: {last}"
                 return result
-            trc, terr, tdir = self.bake(twin, extra, v.name + "_decoded")
+            trc, terr, tdir = self.bake(twin, extra, tag + "_decoded")
             if trc != 0:
                 result["twin_err"] = f"the bake of the decoded twin failed (exit {trc}): {terr}"
                 return result

@@ -148,7 +148,7 @@ impl Stream {
         // The layouts the specification allows, checked here because the decoders assume them.
         let stride_ok = match (mode, filter) {
             (Mode::Attributes, Filter::None | Filter::Exponential) => {
-                stream.stride % 4 == 0 && (4..=256).contains(&stream.stride)
+                stream.stride.is_multiple_of(4) && (4..=256).contains(&stream.stride)
             }
             (Mode::Attributes, Filter::Octahedral) => matches!(stream.stride, 4 | 8),
             (Mode::Attributes, Filter::Quaternion) => stream.stride == 8,
@@ -158,7 +158,7 @@ impl Stream {
         if !stride_ok {
             return Err("byteStride is not one its mode and filter allow");
         }
-        if mode == Mode::Triangles && stream.count % 3 != 0 {
+        if mode == Mode::Triangles && !stream.count.is_multiple_of(3) {
             return Err("a TRIANGLES stream's count must be a multiple of 3");
         }
         Ok(stream)
