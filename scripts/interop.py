@@ -6,10 +6,11 @@ Usage: "$(scripts/python_env.sh)" scripts/interop.py --lumatlas BIN --tools PREF
   BIN: the lumatlas binary; PREFIX: the npm prefix holding node_modules/.bin/gltf-transform and
   node_modules/.bin/gltfpack (and the glTF Transform libraries, for the independent decoder).
 
-For every variant in VARIANTS below: the tool turns a committed sample (or a scene derived from
-one, see INPUTS) into the variant, lumatlas bakes it (`bake V -o OUT -q --atlases 2
---atlas-size 1024 --no-html`, one bake at a time), and the bake's display is compared with the
-bake of the unprocessed input (the reference) by a measure of our own, on the written files:
+For every variant in variants() below: the tool turns a committed sample (or a scene derived
+from one, see INPUTS) into the variant, lumatlas bakes it (`bake V -o OUT -q --atlases 2
+--atlas-size 1024 --no-html --white W`, W the reference's own auto white point: see PINNED; one
+bake at a time), and the bake's display is compared with the bake of the unprocessed input (the
+reference, `--white auto`) by a measure of our own, on the written files:
   - SAMPLES area-uniform points on the variant bake's triangles (scene.gltf, world space);
   - at each, what a viewer shows: the atlas texels sRGB-decoded, looked up bilinearly
     (clamp-to-edge, as the written sampler says) at the UV interpolated on the triangle, and
@@ -25,8 +26,9 @@ points alone would not see a surface only the reference has).
 Compressed variants (Draco, meshopt, WebP) also get a twin: the variant decoded by glTF
 Transform's libraries (Google's draco3dgltf, meshoptimizer's decoder, sharp's libwebp) and
 written uncompressed, baked by lumatlas today. The twin's PSNR against the reference is what the
-compression itself loses (the lossy bars below come from it), and once lumatlas decodes the
-variant itself its bake must match the twin's within the noise floor + 1 dB.
+compression itself loses (the bars below come from it), and once lumatlas decodes the variant
+itself its bake must match the twin's bake as a lossless variant matches the reference (PSNR at
+least the floor - 1 dB). Two controls, broken on purpose, must be rejected.
 
 Prints a table and exits 1 when a result does not match its expectation (listed under the
 table), 2 on bad usage, 0 otherwise. Variants marked `pending` wait on a lumatlas change
@@ -63,6 +65,7 @@ from crosscheck import CLAMP, Gltf, OutputScene, bilinear, srgb_decode, srgb_enc
 #   LOSSLESS            bakes (exit 0); PSNR against the reference >= noise floor - FLOOR_MARGIN_DB
 #   LOSSY(db, twin)     bakes; PSNR >= db; with twin=True also the twin check described above
 #   FAILS(code, text)   exits with `code`, the first line of stderr containing `text`
+#   DETECTED            bakes, and the LOSSLESS criteria reject it (the controls)
 # pending="...": the lumatlas change the expectation waits for.
 FLOOR_MARGIN_DB = 1.0
 
@@ -74,43 +77,83 @@ COLOR0_BAKE = ["--attribute", "COLOR_0", "--illuminance-scale", "{scale}"]
 def variants():
     return [
         # --- geometry encodings, on the Cornell box (its floor is textured, 256x256 tiles) -----
-        V("quantize", "cornell", [GT("quantize")], LOSSLESS),
-        V("meshopt", "cornell", [GT("meshopt")], LOSSLESS, twin=True,
+        V("quantize", "cornell", [GT("quantize")], LOSSLESS, proof=uses("KHR_mesh_quantization")),
+        V("meshopt", "cornell", [GT("meshopt")], LOSSLESS, twin=True, proof=uses("EXT_meshopt_compression"),
           pending="EXT_meshopt_compression decoder"),
-        V("draco", "cornell", [GT("draco")], LOSSY(44.0), twin=True,
+        # Draco quantizes each primitive over its own range (_ILLUMINANCE in 12 bits: 0.17 lux
+        # steps on the walls), which the display does not show: the twin measured 67.2 dB, above
+        # the floor (60.2), so the bar is the lossless one.
+        V("draco", "cornell", [GT("draco")], LOSSLESS, twin=True, proof=uses("KHR_draco_mesh_compression"),
           pending="KHR_draco_mesh_compression decoder"),
-        # optimize's defaults simplify the mesh (36,788 triangles to 2,326), so the per-vertex
-        # illuminance is resampled much more coarsely: lossy by construction.
-        V("optimize", "cornell", [GT("optimize")], LOSSY(27.0), twin=True,
+        # optimize's defaults simplify the mesh (36,788 triangles to 1,443), so the per-vertex
+        # illuminance is resampled much more coarsely: lossy by construction. Twin: 23.9 dB.
+        V("optimize", "cornell", [GT("optimize")], LOSSY(22.5), twin=True, proof=uses("EXT_meshopt_compression"),
           pending="EXT_meshopt_compression decoder"),
-        V("optimize-nosimplify", "cornell", [GT("optimize", "--simplify", "false")], LOSSLESS, twin=True,
-          pending="EXT_meshopt_compression decoder"),
+        V("optimize-nosimplify", "cornell", [GT("optimize", "--simplify", "false")], LOSSLESS,
+          proof=uses("EXT_meshopt_compression"), pending="EXT_meshopt_compression decoder"),
         V("weld", "cornell", [GT("weld")], LOSSLESS),
         V("reorder", "cornell", [GT("reorder")], LOSSLESS),
         # --- scene graph and data layout, on the rig (the Cornell box with a hierarchy, shared,
         # duplicated, unused and zero-filled data: see make_rig) ---------------------------------
-        V("instance", "rig", [GT("instance")], LOSSLESS),
-        V("flatten", "rig", [GT("flatten")], LOSSLESS),
-        V("join", "rig", [GT("join")], LOSSLESS),
-        V("dedup", "rig", [GT("dedup")], LOSSLESS),
-        V("prune", "rig", [GT("prune")], LOSSLESS),
-        V("sparse", "rig", [GT("sparse")], LOSSLESS),
-        # --- textures: WebP on the gallery (six base colour textures down to 1-3 mm a texel) ---
-        V("webp", "gallery", [GT("webp")], LOSSY(30.0), twin=True, pending="EXT_texture_webp decoder"),
+        V("instance", "rig", [GT("instance")], LOSSLESS, proof=uses("EXT_mesh_gpu_instancing")),
+        V("flatten", "rig", [GT("flatten")], LOSSLESS, proof=("no node has children", flat)),
+        V("join", "rig", [GT("join")], LOSSLESS, proof=fewer("meshes")),
+        V("dedup", "rig", [GT("dedup")], LOSSLESS, proof=fewer("accessors")),
+        V("prune", "rig", [GT("prune")], LOSSLESS, proof=fewer("nodes")),
+        V("sparse", "rig", [GT("sparse")], LOSSLESS, proof=("a sparse accessor", has_sparse)),
+        # --- textures: WebP (lossy, quality 80) on the room's four base colour textures (planks,
+        # bricks, door, table; 256-512 px). Its loss does not show through 2 x 1024 atlases: the
+        # twin measured 53.66 dB, the floor 53.65 (the gallery: 49.0 against 45.4, the Cornell
+        # box 60.4 against 60.2), so the bar is the lossless one. ("gallery" here costs ~45 s
+        # more: 14 s a bake.)
+        V("webp", "room", [GT("webp")], LOSSLESS, twin=True, proof=uses("EXT_texture_webp"),
+          pending="EXT_texture_webp decoder"),
         # --- gltfpack: drops _ILLUMINANCE, which lumatlas should say and name gltfpack --------
-        V("gltfpack", "cornell", [PACK()], FAILS(4, "gltfpack"), pending="a gltfpack hint in the missing-attribute error"),
-        V("gltfpack-c", "cornell", [PACK("-c")], FAILS(4, "gltfpack"),
+        V("gltfpack", "cornell", [PACK()], FAILS(4, "gltfpack"), proof=uses("KHR_texture_transform"),
+          pending="a gltfpack hint in the missing-attribute error"),
+        V("gltfpack-c", "cornell", [PACK("-c")], FAILS(4, "gltfpack"), proof=uses("EXT_meshopt_compression"),
           pending="EXT_meshopt_compression decoder, then the gltfpack hint"),
-        V("gltfpack-noq", "cornell", [PACK("-noq")], FAILS(4, "gltfpack"), pending="a gltfpack hint in the missing-attribute error"),
-        # --- the way through gltfpack: illuminance as COLOR_0 (float, scaled; see to_color0) ----
-        V("color0-float", "cornell", [PY(to_color0)], LOSSLESS, bake=COLOR0_BAKE),
-        V("color0-quantize", "cornell", [PY(to_color0), GT("quantize")], LOSSY(38.0), bake=COLOR0_BAKE),
-        # gltfpack: 8-bit colour, quantized positions, normals and texture coordinates (the floor's
-        # through KHR_texture_transform), meshes merged.
-        V("color0-gltfpack", "cornell", [PY(to_color0), PACK()], LOSSY(38.0), bake=COLOR0_BAKE),
-        V("color0-gltfpack-c", "cornell", [PY(to_color0), PACK("-c")], LOSSY(38.0), bake=COLOR0_BAKE, twin=True,
-          pending="EXT_meshopt_compression decoder"),
+        V("gltfpack-noq", "cornell", [PACK("-noq")], FAILS(4, "gltfpack"),
+          pending="a gltfpack hint in the missing-attribute error"),
+        # --- the way through gltfpack: illuminance as COLOR_0 (see to_color0) ------------------
+        V("color0-u16", "cornell", [PY(to_color0)], LOSSLESS, bake=COLOR0_BAKE),
+        # 8-bit COLOR_0 (gltf-transform quantize --quantize-color 8, the default): 9 lux steps on
+        # the Cornell box (to_color0's scale 2,298 lux / 255). Measured 42.6 dB (and 42.6 through
+        # gltfpack below): the bar leaves 1.5 dB.
+        V("color0-quantize", "cornell", [PY(to_color0), GT("quantize")], LOSSY(41.0), bake=COLOR0_BAKE),
+        # gltfpack: 8-bit colour, quantized positions, normals and texture coordinates (the
+        # floor's through KHR_texture_transform), meshes merged; and it drops the lamp's COLOR_0,
+        # all white, since an absent COLOR_0 means white in glTF, which lumatlas reads as a
+        # missing attribute (exit 4). -white: that COLOR_0 put back (our edit): what lumatlas
+        # would bake if it read an absent COLOR_0 as glTF does.
+        V("color0-gltfpack", "cornell", [PY(to_color0), PACK()], LOSSY(41.0), bake=COLOR0_BAKE,
+          proof=uses("KHR_texture_transform"),
+          pending="an absent COLOR_0 read as white (glTF's default) under --attribute COLOR_0"),
+        V("color0-gltfpack-white", "cornell", [PY(to_color0), PACK(), PY(white_color0)], LOSSY(41.0),
+          bake=COLOR0_BAKE, proof=uses("KHR_texture_transform")),
+        # --- controls: broken on purpose (our edits), the measure must reject them ---------------
+        V("control-E+3%", "cornell", [PY(scaled_illuminance(1.03))], DETECTED),
+        V("control-no-blocks", "cornell", [PY(without_node("Blocks"))], DETECTED),
     ]
+
+
+# Proofs that a tool did its work (on the samples as committed, instance, flatten, dedup, prune
+# and sparse write the same bytes as `gltf-transform copy`): (what, predicate(variant JSON,
+# input JSON)).
+def uses(extension):
+    return (f"{extension} used", lambda doc, src: extension in doc.get("extensionsUsed", []))
+
+
+def fewer(key):
+    return (f"fewer {key} than the input", lambda doc, src: len(doc.get(key, [])) < len(src.get(key, [])))
+
+
+def flat(doc, src):
+    return not any(n.get("children") for n in doc["nodes"])
+
+
+def has_sparse(doc, src):
+    return any("sparse" in a for a in doc.get("accessors", []))
 
 
 # Inputs: a committed sample, or a scene made from one by our own edit (then baked as the
@@ -137,7 +180,8 @@ SEED = 7
 # input surface up to lumatlas's simplification (sub-millimetre on these samples).
 TOLERANCE_M = 0.005
 # Points of the variant with no reference triangle within the tolerance, and the relative
-# difference of the two bakes' surface areas, at most (measured: see the report below the table).
+# difference of the two bakes' surface areas, at most. Measured on the floors: 0 unlocated, areas
+# within 0.021 %; the lossless variants: 0, within 0.021 %; without the Cornell box's blocks: -21.8 %.
 MAX_UNLOCATED = 0.001
 MAX_AREA_CHANGE = 0.005
 # The measure groups its points by cells this size for the bounds queries, m (speed only).
@@ -151,20 +195,14 @@ CELL_M = 0.1
 
 @dataclass
 class Expect:
-    kind: str  # "lossless" | "lossy" | "fails"
+    kind: str  # "lossless" | "lossy" | "fails" | "detected"
     min_psnr: float = None
     code: int = None
     text: str = None
 
-    def describe(self):
-        if self.kind == "lossless":
-            return f"bakes, >= floor-{FLOOR_MARGIN_DB:g}dB"
-        if self.kind == "lossy":
-            return f"bakes, lossy >= {self.min_psnr:g}dB"
-        return f"exit {self.code}, '{self.text}'"
-
 
 LOSSLESS = Expect("lossless")
+DETECTED = Expect("detected")
 
 
 def LOSSY(min_psnr):
@@ -184,6 +222,7 @@ class V:
     twin: bool = False
     bake: list = field(default_factory=list)
     pending: str = ""
+    proof: tuple = None
 
 
 def GT(sub, *args):
@@ -388,6 +427,49 @@ def to_color0(src, dst, context):
             )
             attributes["COLOR_0"] = len(doc["accessors"]) - 1
     write_glb(dst, doc, binary)
+
+
+def white_color0(src, dst, context):
+    """COLOR_0 = white (normalized UNSIGNED_BYTE 255) on every triangle primitive without one:
+    glTF's meaning of an absent COLOR_0, written out."""
+    doc, binary = read_glb(src)
+    for mesh in doc["meshes"]:
+        for prim in mesh["primitives"]:
+            if prim.get("mode", 4) == 4 and "COLOR_0" not in prim["attributes"]:
+                count = doc["accessors"][prim["attributes"]["POSITION"]]["count"]
+                view = add_view(doc, binary, b"\xff" * (4 * count), 34962)
+                doc["bufferViews"][view]["byteStride"] = 4
+                doc["accessors"].append(
+                    {"bufferView": view, "componentType": 5121, "normalized": True, "count": count, "type": "VEC3"}
+                )
+                prim["attributes"]["COLOR_0"] = len(doc["accessors"]) - 1
+    write_glb(dst, doc, binary)
+
+
+def scaled_illuminance(factor):
+    def edit(src, dst, context):
+        doc, binary = read_glb(src)
+        for mesh in doc["meshes"]:
+            for prim in mesh["primitives"]:
+                e = read_accessor(doc, binary, prim["attributes"]["_ILLUMINANCE"]) * factor
+                prim["attributes"]["_ILLUMINANCE"] = add_float_accessor(
+                    doc, binary, e, {1: "SCALAR", 3: "VEC3", 4: "VEC4"}[e.shape[1]])
+        write_glb(dst, doc, binary)
+
+    edit.__name__ = f"illuminance x {factor:g}"
+    return edit
+
+
+def without_node(name):
+    def edit(src, dst, context):
+        doc, binary = read_glb(src)
+        index = next(i for i, n in enumerate(doc["nodes"]) if n.get("name") == name)
+        for scene in doc["scenes"]:
+            scene["nodes"] = [n for n in scene["nodes"] if n != index]
+        write_glb(dst, doc, binary)
+
+    edit.__name__ = f"without node {name}"
+    return edit
 
 
 EDITS = {"make_rig": make_rig}
@@ -676,6 +758,10 @@ class Runner:
                  for a in PINNED + v.bake]
         rc, err, outdir = self.bake(current, extra, tag)
         result.update(rc=rc, err=err, size=os.path.getsize(current))
+        if v.proof is not None:
+            what, predicate = v.proof
+            if not predicate(Gltf(current).doc, Gltf(ref["path"]).doc):
+                result["proof_failed"] = f"the tool did not do its work: no {what}"
         if rc == 0:
             result["m"] = self.measure(outdir, ref["dir"])
         if v.twin:
@@ -696,8 +782,17 @@ class Runner:
 
 def verdict(v, r, floor):
     """A list of what does not match the expectation (empty: it matches)."""
+    if v.expect.kind == "detected":
+        if r.get("rc") != 0:
+            return [f"the control did not bake (exit {r.get('rc')}): {r.get('err')}"]
+        r["detected"] = checks(v, r, floor)
+        return [] if r["detected"] else ["the measure passed a broken bake"]
+    return checks(v, r, floor)
+
+
+def checks(v, r, floor):
     e = v.expect
-    problems = []
+    problems = [r["proof_failed"]] if "proof_failed" in r else []
     if r.get("rc") is None:
         return [r["err"]]
     if e.kind == "fails":
@@ -707,9 +802,9 @@ def verdict(v, r, floor):
             problems.append(f"message lacks '{e.text}': {r['err']}")
         return problems
     if r["rc"] != 0:
-        return [f"exit {r['rc']}: {r['err']}"]
+        return problems + [f"exit {r['rc']}: {r['err']}"]
     m = r["m"]
-    bar = floor["psnr"] - FLOOR_MARGIN_DB if e.kind == "lossless" else e.min_psnr
+    bar = e.min_psnr if e.kind == "lossy" else floor["psnr"] - FLOOR_MARGIN_DB
     if m["psnr"] < bar:
         problems.append(f"PSNR {m['psnr']:.2f} dB < {bar:.2f} dB")
     if m["unlocated"] > MAX_UNLOCATED:
@@ -766,40 +861,57 @@ def main():
         print(f"interop: {v.name}: {'ok' if not r['problems'] else 'MISMATCH'} ({r['seconds']:.1f} s)", file=sys.stderr)
     total = time.time() - t0
 
-    print("Noise floors (--packer rect bake against the reference, same measure):")
+    print("Noise floors (the --packer rect bake against the reference, same measure; 1 sigma of sampling):")
     for name, ref in runner.references.items():
         f = ref["floor"]
-        print(f"  {name:8s} {f['psnr']:6.2f} dB (sigma {f['sigma']:.2f}, unlocated {f['unlocated']:.3%}, "
-              f"area {f['area_change']:+.3%}); the reference's own report.json error: {ref['self_psnr']:.2f} dB")
-    header = f"{'variant':20s} {'input':8s} {'exit':>4s} {'PSNR':>6s} {'twin':>6s} {'vs twin':>7s}  {'expected':28s} verdict"
+        print(f"  {name:8s} {f['psnr']:6.2f} dB +-{f['sigma']:.2f} (unlocated {f['unlocated']:.3%}, area "
+              f"{f['area_change']:+.3%}); white {ref['white']:.6g}; the reference's own report.json error "
+              f"{ref['self_psnr']:.2f} dB")
+    header = (f"{'variant':22s} {'input':8s} {'exit':>4s} {'PSNR':>6s} {'twin':>6s} {'vs twin':>7s}  "
+              f"{'expected':32s} verdict")
     print(header)
     print("-" * len(header))
     failures = 0
     for v, r in zip(chosen, results):
+        floor = runner.references[v.input]["floor"]["psnr"]
         m, tw, vt = r.get("m"), r.get("twin"), r.get("vs_twin")
         cell = lambda x: f"{x['psnr']:6.2f}" if x else f"{'-':>6s}"  # noqa: E731
-        ok = not r["problems"]
-        if ok:
-            word = "ok"
+        e = v.expect
+        if e.kind == "lossless":
+            expected = f"bakes, >= {floor - FLOOR_MARGIN_DB:.2f} (floor-{FLOOR_MARGIN_DB:g})"
+        elif e.kind == "lossy":
+            expected = f"bakes, lossy, >= {e.min_psnr:.2f}"
+        elif e.kind == "detected":
+            expected = f"rejected (< {floor - FLOOR_MARGIN_DB:.2f} or coverage)"
+        else:
+            expected = f"exit {e.code}, \"{e.text}\""
+        if v.twin:
+            expected += " +twin"
+        if not r["problems"]:
+            word = "ok" + (" (drop its pending note)" if v.pending else "")
         elif v.pending and args.allow_pending:
             word = "PENDING"
         else:
             word = "MISMATCH" + (" (pending)" if v.pending else "")
             failures += 1
         rc = "-" if r.get("rc") is None else str(r["rc"])
-        print(f"{v.name:20s} {v.input:8s} {rc:>4s} {cell(m)} {cell(tw)} {cell(vt):>7s}  {v.expect.describe():28s} {word}")
+        print(f"{v.name:22s} {v.input:8s} {rc:>4s} {cell(m)} {cell(tw)} {cell(vt):>7s}  {expected:32s} {word}")
         if r.get("err") and r.get("rc") != 0:
-            print(f"{'':34s}stderr: {r['err'][:150]}")
-    print(f"PSNR: the variant's bake against the reference bake, dB; twin: the variant decoded by glTF "
-          f"Transform, baked, against the reference; vs twin: the variant's bake against the twin's. "
-          f"{args.samples} points each.")
+            print(f"{'':24s}stderr: {r['err'][:140]}")
+    print(f"PSNR: the variant's bake against the reference bake (dB, {args.samples} points); twin: the variant "
+          "decoded by glTF Transform, written uncompressed and baked, against the reference; vs twin: the "
+          "variant's bake against the twin's (bar: the floor's). 99: the same files.")
+    for v, r in zip(chosen, results):
+        if r.get("detected"):
+            print(f"Control {v.name} rejected: {'; '.join(r['detected'])}")
     mismatched = [(v, r) for v, r in zip(chosen, results) if r["problems"]]
     if mismatched:
         print("Mismatches:")
         for v, r in mismatched:
             print(f"  {v.name}: {'; '.join(r['problems'])}" + (f" [pending: {v.pending}]" if v.pending else ""))
     print(f"Runtime {total:.1f} s: {runner.bake_count} bakes {runner.bake_seconds:.1f} s, tools "
-          f"{runner.tool_seconds:.1f} s, measures {runner.measure_seconds:.1f} s. Work folder: {args.workdir}")
+          f"{runner.tool_seconds:.1f} s, measures {runner.measure_seconds:.1f} s. Work folder: {args.workdir}"
+          + (" (removed)" if failures == 0 and temporary and not args.keep else ""))
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"floors": {k: r["floor"] for k, r in runner.references.items()}, "results": results,

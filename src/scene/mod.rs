@@ -26,6 +26,7 @@
 mod accessor;
 mod meshopt;
 pub mod read;
+mod texture;
 mod uri;
 
 use glam::{DVec3, Vec2, Vec3, Vec4};

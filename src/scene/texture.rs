@@ -1,0 +1,147 @@
+//! Texture images: located (a buffer view or a URI), their format told by their bytes, sized
+//! from their headers before any is decoded (the memory limit), then decoded.
+
+use std::path::Path;
+
+use super::{uri, Texture, Wrap};
+use crate::error::LoadError;
+
+/// A texture's image, still encoded, with what its [`Texture`] needs beside the pixels.
+pub(super) struct EncodedTexture<'a> {
+    bytes: std::borrow::Cow<'a, [u8]>,
+    format: image::ImageFormat,
+    /// The glTF image index (for messages).
+    image: usize,
+    texture: usize,
+    wrap_s: Wrap,
+    wrap_t: Wrap,
+}
+
+impl EncodedTexture<'_> {
+    fn reader(&self) -> image::ImageReader<std::io::Cursor<&[u8]>> {
+        image::ImageReader::with_format(std::io::Cursor::new(&self.bytes[..]), self.format)
+    }
+
+    fn error(&self, path: &Path, source: image::ImageError) -> LoadError {
+        LoadError::ImageDecode {
+            path: path.to_path_buf(),
+            image: self.image,
+            source,
+        }
+    }
+
+    /// Its pixel count, from the header alone.
+    pub(super) fn pixels(&self, path: &Path) -> Result<u64, LoadError> {
+        let (w, h) = self
+            .reader()
+            .into_dimensions()
+            .map_err(|e| self.error(path, e))?;
+        Ok(w as u64 * h as u64)
+    }
+
+    /// Decodes it. `checked`: the memory limit has already admitted its size, so the image
+    /// crate's own default cap (512 MiB per image, which would call a large texture
+    /// undecodable) is lifted.
+    pub(super) fn decode(&self, path: &Path, checked: bool) -> Result<Texture, LoadError> {
+        let mut reader = self.reader();
+        if checked {
+            reader.no_limits();
+        }
+        let decoded = reader.decode().map_err(|e| self.error(path, e))?;
+        Ok(Texture {
+            source_index: self.texture,
+            image: decoded.to_rgba8(),
+            wrap_s: self.wrap_s,
+            wrap_t: self.wrap_t,
+        })
+    }
+}
+
+pub(super) fn encoded_texture<'a>(
+    path: &Path,
+    document: &gltf::Document,
+    buffers: &'a [Vec<u8>],
+    texture: usize,
+) -> Result<EncodedTexture<'a>, LoadError> {
+    let texture = document
+        .textures()
+        .nth(texture)
+        .expect("texture indices come from the validated document");
+    let image = texture.source();
+    let index = image.index();
+    // `Image::source` unwraps what validation does not check; check it first.
+    let declared = &document.as_json().images[index];
+    let reason = match (&declared.buffer_view, &declared.mime_type, &declared.uri) {
+        (Some(_), None, _) => Some("it has a bufferView but no mimeType"),
+        (None, _, None) => Some("it has neither a uri nor a bufferView"),
+        _ => None,
+    };
+    if let Some(reason) = reason {
+        return Err(LoadError::ImageSource {
+            path: path.to_path_buf(),
+            image: index,
+            reason,
+        });
+    }
+    let type_error = |found: String| LoadError::ImageType {
+        path: path.to_path_buf(),
+        image: index,
+        found,
+    };
+    let (bytes, declared): (std::borrow::Cow<'a, [u8]>, Option<String>) = match image.source() {
+        gltf::image::Source::View { view, mime_type } => {
+            let data = &buffers[view.buffer().index()];
+            let bytes = data
+                .get(view.offset()..view.offset() + view.length())
+                .ok_or_else(|| LoadError::BufferLength {
+                    path: path.to_path_buf(),
+                    buffer: view.buffer().index(),
+                    expected: view.offset() + view.length(),
+                    actual: data.len(),
+                })?;
+            (bytes.into(), Some(mime_type.to_string()))
+        }
+        gltf::image::Source::Uri { uri: u, mime_type } => {
+            let declared = mime_type
+                .map(str::to_string)
+                .or(uri::data_uri_mime(u).map(str::to_string));
+            (
+                uri::read(path, &format!("image {index}"), u)?.into(),
+                declared,
+            )
+        }
+    };
+    // The bytes decide the format; a declared type only matters when it names neither.
+    let format = match image::guess_format(&bytes) {
+        Ok(f @ (image::ImageFormat::Png | image::ImageFormat::Jpeg)) => f,
+        Ok(other) => return Err(type_error(format!("{other:?}"))),
+        // Declared PNG or JPEG but not recognised as either: broken data (decoding says
+        // why), not an unsupported type.
+        Err(_) => match declared.as_deref() {
+            Some("image/png") => image::ImageFormat::Png,
+            Some("image/jpeg") => image::ImageFormat::Jpeg,
+            _ => {
+                return Err(type_error(
+                    declared.unwrap_or_else(|| "unknown".to_string()),
+                ))
+            }
+        },
+    };
+    let sampler = texture.sampler();
+    Ok(EncodedTexture {
+        bytes,
+        format,
+        image: index,
+        texture: texture.index(),
+        wrap_s: wrap(sampler.wrap_s()),
+        wrap_t: wrap(sampler.wrap_t()),
+    })
+}
+
+fn wrap(mode: gltf::texture::WrappingMode) -> Wrap {
+    match mode {
+        gltf::texture::WrappingMode::Repeat => Wrap::Repeat,
+        gltf::texture::WrappingMode::ClampToEdge => Wrap::ClampToEdge,
+        gltf::texture::WrappingMode::MirroredRepeat => Wrap::MirroredRepeat,
+    }
+}
