@@ -156,13 +156,17 @@ pub enum LoadError {
         image: usize,
         reason: &'static str,
     },
-    #[error("{path}: image {image}: unsupported image type {found} (PNG and JPEG are supported)")]
+    #[error(
+        "{path}: image {image}: unsupported image type {found} (PNG, JPEG and WebP are supported)"
+    )]
     ImageType {
         path: PathBuf,
         image: usize,
         found: String,
     },
-    #[error("{path}: {pointer} is {found}, but the file has {count} accessors")]
+    #[error("{path}: texture {texture} has no image (no source, and no extension lumatlas reads gives one)")]
+    TextureWithoutImage { path: PathBuf, texture: usize },
+    #[error("{path}: {pointer} is {found}, but the file has {count} {}", if pointer.contains("/textures/") { "images" } else { "accessors" })]
     DanglingReference {
         path: PathBuf,
         pointer: String,

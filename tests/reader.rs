@@ -841,3 +841,38 @@ fn meshopt_compressed_views_read_as_the_uncompressed_file() {
         "{message}"
     );
 }
+
+/// EXT_texture_webp: a texture whose only image is WebP (as `gltf-transform webp` writes it,
+/// no core `source`) decodes to the same pixels as the PNG it was made from (lossless WebP).
+#[test]
+fn a_webp_only_texture_decodes_to_its_pixels() {
+    let plain = read("data/quad_external.gltf");
+    let (dir, mut json) = quad_variant("webp");
+    let png = image::open(dir.join("checker.png")).unwrap().to_rgba8();
+    let mut webp = std::io::Cursor::new(Vec::new());
+    png.write_to(&mut webp, image::ImageFormat::WebP).unwrap();
+    std::fs::write(dir.join("checker.webp"), webp.into_inner()).unwrap();
+    json["images"] = serde_json::json!([{"uri": "checker.webp", "mimeType": "image/webp"}]);
+    json["textures"][0] = serde_json::json!({"extensions": {"EXT_texture_webp": {"source": 0}}});
+    json["extensionsUsed"] = serde_json::json!(["EXT_texture_webp"]);
+    json["extensionsRequired"] = serde_json::json!(["EXT_texture_webp"]);
+    let path = dir.join("quad_webp.gltf");
+    std::fs::write(&path, serde_json::to_vec(&json).unwrap()).unwrap();
+    let scene = load(&path, &LoadOptions::default());
+    // The same texture without any image it can show is refused, naming the texture.
+    json["textures"][0] = serde_json::json!({});
+    json["extensionsUsed"] = serde_json::json!([]);
+    json["extensionsRequired"] = serde_json::json!([]);
+    std::fs::write(&path, serde_json::to_vec(&json).unwrap()).unwrap();
+    let without = load(&path, &LoadOptions::default());
+    std::fs::remove_dir_all(&dir).ok();
+    let scene = scene.unwrap();
+    assert_eq!(scene.textures.len(), 1);
+    assert_eq!(scene.textures[0].image, plain.textures[0].image);
+    assert!(scene.warnings.ignored_extensions.is_empty());
+    let error = without.unwrap_err();
+    assert!(
+        error.to_string().contains("texture 0 has no image"),
+        "{error}"
+    );
+}

@@ -432,6 +432,7 @@ fn raw_json(path: &Path, bytes: &[u8]) -> Result<serde_json::Value, LoadError> {
 /// colour is still its base colour).
 const SUPPORTED_REQUIRED: &[&str] = &[
     "EXT_meshopt_compression",
+    "EXT_texture_webp",
     "KHR_materials_unlit",
     "KHR_mesh_quantization",
     "KHR_texture_transform",
@@ -443,6 +444,7 @@ const SUPPORTED_REQUIRED: &[&str] = &[
 const UNDERSTOOD: &[&str] = &[
     "EXT_mesh_gpu_instancing",
     "EXT_meshopt_compression",
+    "EXT_texture_webp",
     "KHR_mesh_quantization",
     "KHR_texture_transform",
 ];

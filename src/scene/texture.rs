@@ -57,6 +57,56 @@ impl EncodedTexture<'_> {
     }
 }
 
+/// Texture extensions whose image replaces the core `source`, in the order the reader prefers
+/// them, with whether it can decode them.
+const IMAGE_EXTENSIONS: &[(&str, bool)] = &[
+    ("EXT_texture_webp", true),
+    ("KHR_texture_basisu", false),
+    ("EXT_texture_avif", false),
+];
+
+/// The image a texture shows: EXT_texture_webp's where it has one (the reader decodes WebP),
+/// else the core `source` (another extension's fallback); a texture with neither, but an image
+/// in a format the reader cannot decode, is refused naming that extension.
+fn image_of<'a>(
+    path: &Path,
+    document: &'a gltf::Document,
+    texture: &gltf::Texture<'a>,
+) -> Result<gltf::Image<'a>, LoadError> {
+    let extensions = texture.extensions();
+    let extension = |name: &str| extensions.and_then(|e| e.get(name));
+    let webp = extension("EXT_texture_webp").and_then(|w| w.get("source")?.as_u64());
+    if let Some(index) = webp {
+        return (usize::try_from(index).ok())
+            .and_then(|i| document.images().nth(i))
+            .ok_or_else(|| LoadError::DanglingReference {
+                path: path.to_path_buf(),
+                pointer: format!(
+                    "/textures/{}/extensions/EXT_texture_webp/source",
+                    texture.index()
+                ),
+                found: index.to_string(),
+                count: document.images().len(),
+            });
+    }
+    if let Some(image) = texture.source() {
+        return Ok(image);
+    }
+    let undecodable = IMAGE_EXTENSIONS
+        .iter()
+        .find(|(name, decodable)| !decodable && extension(name).is_some());
+    Err(match undecodable {
+        Some((name, _)) => LoadError::RequiredExtension {
+            path: path.to_path_buf(),
+            name: name.to_string(),
+        },
+        None => LoadError::TextureWithoutImage {
+            path: path.to_path_buf(),
+            texture: texture.index(),
+        },
+    })
+}
+
 pub(super) fn encoded_texture<'a>(
     path: &Path,
     document: &gltf::Document,
@@ -67,7 +117,7 @@ pub(super) fn encoded_texture<'a>(
         .textures()
         .nth(texture)
         .expect("texture indices come from the validated document");
-    let image = texture.source();
+    let image = image_of(path, document, &texture)?;
     let index = image.index();
     // `Image::source` unwraps what validation does not check; check it first.
     let declared = &document.as_json().images[index];
@@ -113,13 +163,16 @@ pub(super) fn encoded_texture<'a>(
     };
     // The bytes decide the format; a declared type only matters when it names neither.
     let format = match image::guess_format(&bytes) {
-        Ok(f @ (image::ImageFormat::Png | image::ImageFormat::Jpeg)) => f,
+        Ok(f @ (image::ImageFormat::Png | image::ImageFormat::Jpeg | image::ImageFormat::WebP)) => {
+            f
+        }
         Ok(other) => return Err(type_error(format!("{other:?}"))),
         // Declared PNG or JPEG but not recognised as either: broken data (decoding says
         // why), not an unsupported type.
         Err(_) => match declared.as_deref() {
             Some("image/png") => image::ImageFormat::Png,
             Some("image/jpeg") => image::ImageFormat::Jpeg,
+            Some("image/webp") => image::ImageFormat::WebP,
             _ => {
                 return Err(type_error(
                     declared.unwrap_or_else(|| "unknown".to_string()),
