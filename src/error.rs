@@ -60,6 +60,8 @@ pub enum PrimitiveProblem {
     IlluminanceMissing { attribute: String },
     #[error("has no POSITION attribute")]
     NoPositions,
+    #[error("KHR_draco_mesh_compression: {reason}")]
+    Draco { reason: String },
     #[error("index {index} is out of range: the primitive has {vertices} vertices")]
     IndexOutOfRange { index: u32, vertices: usize },
     #[error("accessor {accessor} ({semantic}) lies outside its buffer data")]

@@ -794,6 +794,11 @@ fn bad_files_fail_with_one_clear_line_and_their_exit_code() {
         ),
         ("image_text_png.gltf", 4, &["image 0: cannot decode"]),
         (
+            "draco_truncated.gltf",
+            4,
+            &["KHR_draco_mesh_compression: the stream is malformed or truncated"],
+        ),
+        (
             "meshopt_truncated.gltf",
             4,
             &["bufferView 3 EXT_meshopt_compression: the vertex stream is malformed"],

@@ -563,6 +563,11 @@ const BAD: &[(&str, ErrorKind, &[&str])] = &[
         &["not a valid glTF 2.0 file", "declares a length of 11 bytes"],
     ),
     (
+        "draco_truncated.gltf",
+        ErrorKind::InvalidInput,
+        &["primitive 0: KHR_draco_mesh_compression: the stream is malformed or truncated"],
+    ),
+    (
         "meshopt_truncated.gltf",
         ErrorKind::InvalidInput,
         &["bufferView 3 EXT_meshopt_compression: the vertex stream is malformed or truncated"],
@@ -875,4 +880,45 @@ fn a_webp_only_texture_decodes_to_its_pixels() {
         error.to_string().contains("texture 0 has no image"),
         "{error}"
     );
+}
+
+/// KHR_draco_mesh_compression: `data/quad_draco.gltf` is gltf-transform's Draco encoding of
+/// `data/quad.glb` (14-bit positions, 12-bit texture coordinates and illuminance by default):
+/// the same quad within those quantization steps, its illuminance found by attribute id.
+#[test]
+fn a_draco_primitive_reads_as_its_source_within_the_quantization() {
+    let plain = read("data/quad.glb");
+    let draco = read("data/quad_draco.gltf");
+    assert_eq!(draco.triangles.len(), plain.triangles.len());
+    assert!(draco.warnings.ignored_extensions.is_empty());
+    let (p, d) = (world(&plain), world(&draco));
+    // Draco reorders the vertices: match each by position.
+    for (i, q) in p.iter().enumerate() {
+        let (j, distance) = (d.iter().enumerate())
+            .map(|(j, r)| (j, (*r - *q).length()))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap();
+        // A 1 m quad at 14 bits: half a step is 31 µm.
+        assert!(
+            distance < 4e-5,
+            "vertex {i} {q} is {distance} m from the nearest"
+        );
+        let (a, b) = (plain.vertices.illuminance[i], draco.vertices.illuminance[j]);
+        let range = plain
+            .vertices
+            .illuminance
+            .iter()
+            .map(|e| e.max_element())
+            .fold(0.0, f32::max);
+        assert!(
+            (a - b).abs().max_element() <= range / 4095.0,
+            "{a} against {b}"
+        );
+        assert!(
+            (plain.vertices.uv[i] - draco.vertices.uv[j])
+                .abs()
+                .max_element()
+                < 1e-3
+        );
+    }
 }

@@ -24,6 +24,7 @@
 //! What the input had that broke these rules is counted in [`Warnings`], never silently fixed.
 
 mod accessor;
+mod draco;
 mod meshopt;
 pub mod read;
 mod texture;

@@ -16,8 +16,8 @@ use super::accessor::{
 };
 use super::texture::encoded_texture;
 use super::{
-    meshopt, uri, Bounds, Camera, IlluminanceType, Material, MaterialId, Scene, SourceSummary,
-    TextureId, TextureRef, Triangle, Vertices, Warnings,
+    draco, meshopt, uri, Bounds, Camera, IlluminanceType, Material, MaterialId, Scene,
+    SourceSummary, TextureId, TextureRef, Triangle, Vertices, Warnings,
 };
 use crate::error::{LoadError, MeshName, PrimitiveProblem};
 
@@ -163,9 +163,9 @@ fn load_into(
     check_position_references(path, &json)?;
     let gltf = parse(&bytes).map_err(parse_error)?;
     let transforms = node_transforms(path, &json, gltf.document.nodes().len())?;
-    let document = gltf.document;
-    let mut buffers = load_buffers(path, &json, &document, gltf.blob)?;
+    let mut buffers = load_buffers(path, &json, &gltf.document, gltf.blob)?;
     meshopt::decompress(path, &json, &mut buffers)?;
+    let document = draco::decompress(path, &json, gltf.document, &mut buffers, &options.attribute)?;
 
     // Step 2 - flatten the node hierarchy into (mesh, world matrix) placements, and check the
     // triangles they make against the limit before any geometry is read.
@@ -433,6 +433,7 @@ fn raw_json(path: &Path, bytes: &[u8]) -> Result<serde_json::Value, LoadError> {
 const SUPPORTED_REQUIRED: &[&str] = &[
     "EXT_meshopt_compression",
     "EXT_texture_webp",
+    "KHR_draco_mesh_compression",
     "KHR_materials_unlit",
     "KHR_mesh_quantization",
     "KHR_texture_transform",
@@ -445,6 +446,7 @@ const UNDERSTOOD: &[&str] = &[
     "EXT_mesh_gpu_instancing",
     "EXT_meshopt_compression",
     "EXT_texture_webp",
+    "KHR_draco_mesh_compression",
     "KHR_mesh_quantization",
     "KHR_texture_transform",
 ];
@@ -487,15 +489,22 @@ fn check_required_extensions(path: &Path, json: &serde_json::Value) -> Result<()
 
 /// The document, validated as `gltf` validates it, but for the required extensions, which
 /// `gltf` 1.4 refuses unless it implements them itself (KHR_mesh_quantization is not among
-/// them); [`check_required_extensions`] has checked them against what this reader supports.
+/// them; [`check_required_extensions`] has checked them against what this reader supports),
+/// and for the missing buffer views of a Draco file's accessors ([`draco::decompress`] gives
+/// them one; an accessor left without is refused when read).
 fn parse(bytes: &[u8]) -> Result<gltf::Gltf, gltf::Error> {
     use gltf::json::validation::Validate;
     let gltf = gltf::Gltf::from_slice_without_validation(bytes)?;
     let root = gltf.document.as_json();
+    // Draco-compressed primitives' accessors have no buffer view until decoded.
+    let draco = root.extensions_used.iter().any(|e| e == draco::EXTENSION);
     let mut errors = Vec::new();
     root.validate(root, gltf::json::Path::new, &mut |path, error| {
         let path = path();
-        if !path.as_str().starts_with("extensionsRequired") {
+        let undecoded = draco
+            && path.as_str().starts_with("accessors[")
+            && path.as_str().ends_with("].bufferView");
+        if !path.as_str().starts_with("extensionsRequired") && !undecoded {
             errors.push((path, error));
         }
     });
