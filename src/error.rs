@@ -64,6 +64,8 @@ pub enum PrimitiveProblem {
     Draco { reason: String },
     #[error("index {index} is out of range: the primitive has {vertices} vertices")]
     IndexOutOfRange { index: u32, vertices: usize },
+    #[error("a vertex is weighted to joint {joint}, but the node's skin has {joints} joints")]
+    JointOutOfRange { joint: usize, joints: usize },
     #[error("accessor {accessor} ({semantic}) lies outside its buffer data")]
     AccessorOutOfBounds { accessor: usize, semantic: String },
     #[error("accessor {accessor} ({semantic}) has no elements (count 0)")]

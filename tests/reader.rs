@@ -922,3 +922,119 @@ fn a_draco_primitive_reads_as_its_source_within_the_quantization() {
         );
     }
 }
+
+/// Writes `bytes` as a new buffer of the variant in `dir`, one buffer view over it, and one
+/// accessor per (offset, componentType, type, count) on that view; returns the accessor indices.
+fn add_accessors(
+    dir: &Path,
+    json: &mut serde_json::Value,
+    name: &str,
+    bytes: &[u8],
+    accessors: &[(usize, u32, &str, usize)],
+) -> Vec<usize> {
+    std::fs::write(dir.join(name), bytes).unwrap();
+    let buffer = json["buffers"].as_array().unwrap().len();
+    (json["buffers"].as_array_mut().unwrap())
+        .push(serde_json::json!({"uri": name, "byteLength": bytes.len()}));
+    let view = json["bufferViews"].as_array().unwrap().len();
+    (json["bufferViews"].as_array_mut().unwrap())
+        .push(serde_json::json!({"buffer": buffer, "byteLength": bytes.len()}));
+    let list = json["accessors"].as_array_mut().unwrap();
+    (accessors.iter())
+        .map(|&(offset, component, kind, count)| {
+            list.push(serde_json::json!({"bufferView": view, "byteOffset": offset,
+                "componentType": component, "type": kind, "count": count}));
+            list.len() - 1
+        })
+        .collect()
+}
+
+/// Morph targets are applied at the default weights, the node's before the mesh's: a target
+/// that lifts the quad 1 m along y, at weight 0.5 (the mesh's), then 1 (the node's).
+#[test]
+fn morph_targets_apply_at_their_default_weights() {
+    let plain = read("data/quad_external.gltf");
+    let (dir, mut json) = quad_variant("morph");
+    let lift: Vec<u8> = [[0.0f32, 1.0, 0.0]; 4]
+        .iter()
+        .flatten()
+        .flat_map(|c| c.to_le_bytes())
+        .collect();
+    let [target] = add_accessors(&dir, &mut json, "morph.bin", &lift, &[(0, 5126, "VEC3", 4)])[..]
+    else {
+        unreachable!()
+    };
+    json["meshes"][0]["primitives"][0]["targets"] = serde_json::json!([{"POSITION": target}]);
+    json["meshes"][0]["weights"] = serde_json::json!([0.5]);
+    let path = dir.join("quad_morph.gltf");
+    std::fs::write(&path, serde_json::to_vec(&json).unwrap()).unwrap();
+    let half = load(&path, &LoadOptions::default());
+    json["nodes"][0]["weights"] = serde_json::json!([1.0]);
+    std::fs::write(&path, serde_json::to_vec(&json).unwrap()).unwrap();
+    let full = load(&path, &LoadOptions::default());
+    std::fs::remove_dir_all(&dir).ok();
+    for (scene, lift) in [(half.unwrap(), 0.5), (full.unwrap(), 1.0)] {
+        for (a, b) in world(&plain).iter().zip(world(&scene)) {
+            assert!(
+                (b - (*a + DVec3::new(0.0, lift, 0.0))).length() < 1e-6,
+                "{a} → {b}"
+            );
+        }
+    }
+}
+
+/// A skinned mesh is posed by its joints (the node's own transform ignored, glTF §3.7.3.3):
+/// every vertex weighted fully to joint 1, 2 m along z, but vertex 0 half to each joint.
+#[test]
+fn a_skinned_mesh_is_posed_by_its_joints() {
+    let plain = read("data/quad_external.gltf");
+    let (dir, mut json) = quad_variant("skin");
+    let joints: Vec<u8> = [[0u8, 1, 0, 0], [1, 0, 0, 0], [1, 0, 0, 0], [1, 0, 0, 0]].concat();
+    let weights = [
+        [0.5f32, 0.5, 0.0, 0.0],
+        [1.0, 0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0, 0.0],
+    ];
+    let mut bytes = joints;
+    bytes.extend(weights.iter().flatten().flat_map(|c| c.to_le_bytes()));
+    let accessors = add_accessors(
+        &dir,
+        &mut json,
+        "skin.bin",
+        &bytes,
+        &[(0, 5121, "VEC4", 4), (16, 5126, "VEC4", 4)],
+    );
+    let attributes = &mut json["meshes"][0]["primitives"][0]["attributes"];
+    attributes["JOINTS_0"] = accessors[0].into();
+    attributes["WEIGHTS_0"] = accessors[1].into();
+    json["nodes"][0]["skin"] = 0.into();
+    json["nodes"][0]["translation"] = serde_json::json!([100.0, 0.0, 0.0]);
+    (json["nodes"].as_array_mut().unwrap()).extend([
+        serde_json::json!({"name": "joint 0"}),
+        serde_json::json!({"name": "joint 1", "translation": [0.0, 0.0, 2.0]}),
+    ]);
+    json["scenes"][0]["nodes"] = serde_json::json!([0, 1, 2]);
+    json["skins"] = serde_json::json!([{"joints": [1, 2]}]);
+    let path = dir.join("quad_skin.gltf");
+    std::fs::write(&path, serde_json::to_vec(&json).unwrap()).unwrap();
+    let posed = load(&path, &LoadOptions::default());
+    // A joint index beyond the skin's joints is an error naming it.
+    json["skins"] = serde_json::json!([{"joints": [1]}]);
+    std::fs::write(&path, serde_json::to_vec(&json).unwrap()).unwrap();
+    let short = load(&path, &LoadOptions::default());
+    std::fs::remove_dir_all(&dir).ok();
+    let posed = posed.unwrap();
+    for (v, (a, b)) in world(&plain).iter().zip(world(&posed)).enumerate() {
+        let z = if v == 0 { 1.0 } else { 2.0 };
+        assert!(
+            (b - (*a + DVec3::new(0.0, 0.0, z))).length() < 1e-6,
+            "vertex {v}: {a} → {b}"
+        );
+    }
+    let message = short.unwrap_err().to_string();
+    assert!(
+        message.contains("weighted to joint 1, but the node's skin has 1 joints"),
+        "{message}"
+    );
+}

@@ -219,6 +219,22 @@ fn read_accessor<T: gltf::accessor::Item>(
     Ok(values)
 }
 
+/// A FLOAT MAT4 accessor (inverse bind matrices), column-major as glTF stores it.
+pub(super) fn read_matrices(
+    accessor: &gltf::Accessor,
+    buffers: &[Vec<u8>],
+    semantic: &str,
+) -> Result<Vec<[[f32; 4]; 4]>, PrimitiveProblem> {
+    if accessor.dimensions() != Dimensions::Mat4 || accessor.data_type() != DataType::F32 {
+        return Err(PrimitiveProblem::AttributeLayout {
+            accessor: accessor.index(),
+            semantic: semantic.to_string(),
+            found: layout_name(accessor),
+        });
+    }
+    read_accessor::<[[f32; 4]; 4]>(accessor, buffers, semantic)
+}
+
 pub(super) fn read_indices(
     accessor: &gltf::Accessor,
     buffers: &[Vec<u8>],

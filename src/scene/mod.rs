@@ -26,6 +26,7 @@
 mod accessor;
 mod draco;
 mod meshopt;
+mod pose;
 pub mod read;
 mod texture;
 mod uri;

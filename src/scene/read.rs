@@ -6,14 +6,15 @@ use std::collections::hash_map::Entry;
 use std::collections::HashMap;
 use std::path::Path;
 
-use glam::{DMat3, DMat4, DQuat, DVec3, Vec2, Vec3, Vec4};
+use glam::{DMat4, DQuat, DVec3, Vec2, Vec3, Vec4};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::Mode;
 use rayon::prelude::*;
 
 use super::accessor::{
-    dimensions_name, layout_name, read_floats, read_indices, read_scalars, Allowed,
+    dimensions_name, layout_name, read_floats, read_indices, read_matrices, read_scalars, Allowed,
 };
+use super::pose::{self, Influences, Pose, Target};
 use super::texture::encoded_texture;
 use super::{
     draco, meshopt, uri, Bounds, Camera, IlluminanceType, Material, MaterialId, Scene,
@@ -202,15 +203,23 @@ fn load_into(
         illuminance_types: Vec::new(),
         warnings: Warnings::default(),
     };
+    // Morph targets and skin weights are read only for meshes some placement deforms.
+    let mut deformed: HashMap<usize, Deformed> = HashMap::new();
+    for (mesh, pose) in &placements {
+        let d = deformed.entry(mesh.index()).or_default();
+        d.morphed |= pose.weights.iter().any(|&w| w != 0.0);
+        d.skinned |= pose.joints.is_some();
+    }
     let mut cache: HashMap<usize, Vec<Option<SourcePrimitive>>> = HashMap::new();
-    for (mesh, world) in &placements {
+    for (mesh, pose) in &placements {
         if let Entry::Vacant(entry) = cache.entry(mesh.index()) {
-            entry.insert(reader.read_mesh(mesh)?);
+            entry.insert(reader.read_mesh(mesh, deformed[&mesh.index()])?);
         }
         for (primitive, source) in mesh.primitives().zip(&cache[&mesh.index()]) {
             if let Some(source) = source {
                 let material = reader.material(&primitive.material());
-                reader.place(source, world, material);
+                (reader.place(source, pose, material))
+                    .map_err(|problem| primitive_error(path, mesh, &primitive, problem))?;
             }
         }
     }
@@ -648,7 +657,7 @@ fn placements<'a>(
     document: &'a gltf::Document,
     transforms: &[DMat4],
     buffers: &[Vec<u8>],
-) -> Result<(Vec<(gltf::Mesh<'a>, DMat4)>, Vec<Camera>), LoadError> {
+) -> Result<(Vec<(gltf::Mesh<'a>, Pose)>, Vec<Camera>), LoadError> {
     let roots: Vec<gltf::Node> = match document.default_scene().or(document.scenes().next()) {
         Some(scene) => scene.nodes().collect(),
         None => {
@@ -677,9 +686,28 @@ fn placements<'a>(
         }
         let world = parent * transforms[node.index()];
         if let Some(mesh) = node.mesh() {
+            let weights = (node.weights().or(mesh.weights()))
+                .map(<[f32]>::to_vec)
+                .unwrap_or_default();
+            let joints = node
+                .skin()
+                .map(|skin| joint_matrices(path, document, transforms, &skin, buffers))
+                .transpose()?;
+            let pose = |world| Pose {
+                world,
+                weights: weights.clone(),
+                joints: joints.clone(),
+            };
             match instances(path, document, &node, buffers)? {
-                None => out.push((mesh, world)),
-                Some(each) => out.extend(each.into_iter().map(|m| (mesh.clone(), world * m))),
+                None => out.push((mesh, pose(world))),
+                Some(_) if joints.is_some() => {
+                    return Err(LoadError::NodeTransform {
+                        path: path.to_path_buf(),
+                        node: node.index(),
+                        reason: "a skinned mesh cannot also be instanced (EXT_mesh_gpu_instancing)",
+                    })
+                }
+                Some(each) => out.extend(each.into_iter().map(|m| (mesh.clone(), pose(world * m)))),
             }
         }
         if let Some(camera) = node.camera().and_then(|c| placed_camera(&c, &node, world)) {
@@ -691,6 +719,61 @@ fn placements<'a>(
         }
     }
     Ok((out, cameras))
+}
+
+/// A skin's joint matrices: each joint node's world transform (its ancestors' transforms as
+/// stored, whichever scene holds it) times its inverse bind matrix (identity without the
+/// accessor).
+fn joint_matrices(
+    path: &Path,
+    document: &gltf::Document,
+    transforms: &[DMat4],
+    skin: &gltf::Skin,
+    buffers: &[Vec<u8>],
+) -> Result<Vec<DMat4>, LoadError> {
+    let failure = |reason| LoadError::NodeTransform {
+        path: path.to_path_buf(),
+        node: skin.joints().next().map_or(0, |j| j.index()),
+        reason,
+    };
+    let mut parent = vec![None; transforms.len()];
+    for node in document.nodes() {
+        node.children()
+            .for_each(|c| parent[c.index()] = Some(node.index()));
+    }
+    let world = |mut node: usize| -> Result<DMat4, LoadError> {
+        let mut m = transforms[node];
+        for _ in 0..transforms.len() {
+            match parent[node] {
+                Some(p) => {
+                    m = transforms[p] * m;
+                    node = p;
+                }
+                None => return Ok(m),
+            }
+        }
+        Err(failure("the node hierarchy has a cycle"))
+    };
+    let inverse_bind = skin
+        .inverse_bind_matrices()
+        .map(|a| read_matrices(&a, buffers, "inverseBindMatrices"))
+        .transpose()
+        .map_err(|_| failure("a skin's inverseBindMatrices cannot be read as FLOAT MAT4"))?;
+    if inverse_bind
+        .as_ref()
+        .is_some_and(|m| m.len() < skin.joints().len())
+    {
+        return Err(failure("a skin has fewer inverseBindMatrices than joints"));
+    }
+    skin.joints()
+        .enumerate()
+        .map(|(k, joint)| {
+            let bind = inverse_bind.as_ref().map_or(DMat4::IDENTITY, |m| {
+                DMat4::from_cols_array_2d(&m[k].map(|c| c.map(f64::from)))
+            });
+            Ok(world(joint.index())? * bind)
+        })
+        .collect()
 }
 
 /// EXT_mesh_gpu_instancing: a node's instance transforms (TRANSLATION · ROTATION · SCALE from
@@ -796,6 +879,34 @@ struct SourcePrimitive {
     uvs: Option<Vec<Vec2>>,
     illuminance: Option<Vec<Vec3>>,
     triangles: Vec<[u32; 3]>,
+    /// Read only where a placement gives a target a weight.
+    targets: Vec<Target>,
+    /// Read only where a placement skins the mesh.
+    influences: Vec<Influences>,
+}
+
+/// Whether some placement of a mesh morphs it (a non-zero weight) or skins it.
+#[derive(Clone, Copy, Debug, Default)]
+struct Deformed {
+    morphed: bool,
+    skinned: bool,
+}
+
+fn primitive_error(
+    path: &Path,
+    mesh: &gltf::Mesh,
+    primitive: &gltf::Primitive,
+    problem: PrimitiveProblem,
+) -> LoadError {
+    LoadError::Primitive {
+        path: path.to_path_buf(),
+        mesh: MeshName {
+            index: mesh.index(),
+            name: mesh.name().map(str::to_string),
+        },
+        primitive: primitive.index(),
+        problem,
+    }
 }
 
 /// The scene as it grows, positions still in world `f64`.
@@ -826,19 +937,15 @@ struct Reader<'a> {
 
 impl Reader<'_> {
     /// Reads every primitive of a mesh; `None` for those skipped (with their warning counted).
-    fn read_mesh(&mut self, mesh: &gltf::Mesh) -> Result<Vec<Option<SourcePrimitive>>, LoadError> {
+    fn read_mesh(
+        &mut self,
+        mesh: &gltf::Mesh,
+        deformed: Deformed,
+    ) -> Result<Vec<Option<SourcePrimitive>>, LoadError> {
         mesh.primitives()
             .map(|primitive| {
-                self.read_primitive(&primitive)
-                    .map_err(|problem| LoadError::Primitive {
-                        path: self.path.to_path_buf(),
-                        mesh: MeshName {
-                            index: mesh.index(),
-                            name: mesh.name().map(str::to_string),
-                        },
-                        primitive: primitive.index(),
-                        problem,
-                    })
+                self.read_primitive(&primitive, deformed)
+                    .map_err(|problem| primitive_error(self.path, mesh, &primitive, problem))
             })
             .collect()
     }
@@ -846,6 +953,7 @@ impl Reader<'_> {
     fn read_primitive(
         &mut self,
         primitive: &gltf::Primitive,
+        deformed: Deformed,
     ) -> Result<Option<SourcePrimitive>, PrimitiveProblem> {
         if matches!(
             primitive.mode(),
@@ -961,12 +1069,22 @@ impl Reader<'_> {
                 vertices: count,
             });
         }
+        let targets = match deformed.morphed {
+            true => pose::read_targets(primitive, self.buffers, count)?,
+            false => Vec::new(),
+        };
+        let influences = match deformed.skinned {
+            true => pose::read_influences(primitive, self.buffers, count)?,
+            false => Vec::new(),
+        };
         Ok(Some(SourcePrimitive {
             positions,
             normals,
             uvs,
             illuminance,
             triangles: triangulate(primitive.mode(), &indices),
+            targets,
+            influences,
         }))
     }
 
@@ -1063,16 +1181,22 @@ impl Reader<'_> {
 
     /// Places one primitive into the scene with a world matrix: transforms positions and normals,
     /// drops degenerate triangles, computes missing normals, keeps only referenced vertices.
-    fn place(&mut self, source: &SourcePrimitive, world: &DMat4, material: MaterialId) {
-        // Step 1 - positions to world space; a mirroring matrix reverses the winding (glTF 3.7.4).
-        let positions: Vec<DVec3> = source
-            .positions
-            .iter()
-            .map(|p| world.transform_point3(p.as_dvec3()))
-            .collect();
-        let linear = DMat3::from_mat4(*world);
-        let det = linear.determinant();
-        let normal_matrix = (det.abs() > 1e-300).then(|| linear.inverse().transpose());
+    fn place(
+        &mut self,
+        source: &SourcePrimitive,
+        pose: &Pose,
+        material: MaterialId,
+    ) -> Result<(), PrimitiveProblem> {
+        // Step 1 - morphed, then skinned or placed, to world space; a mirroring transform
+        // reverses the winding (glTF 3.7.4).
+        let posed = pose::pose(
+            &source.positions,
+            source.normals.as_deref(),
+            &source.targets,
+            &source.influences,
+            pose,
+        )?;
+        let positions = posed.positions;
 
         // Step 2 - keep triangles with finite, non-degenerate geometry.
         let mut kept: Vec<[u32; 3]> = Vec::with_capacity(source.triangles.len());
@@ -1083,7 +1207,8 @@ impl Reader<'_> {
             } else if is_degenerate(a, b, c) {
                 self.warnings.degenerate_triangles += 1;
             } else {
-                kept.push(if det < 0.0 {
+                let mirrored = tri.iter().filter(|&&v| posed.mirrored[v as usize]).count();
+                kept.push(if mirrored >= 2 {
                     [tri[0], tri[2], tri[1]]
                 } else {
                     tri
@@ -1092,13 +1217,7 @@ impl Reader<'_> {
         }
 
         // Step 3 - normals: the file's, transformed, where valid; else area-weighted face normals.
-        let mut normals: Vec<DVec3> = match (&source.normals, normal_matrix) {
-            (Some(n), Some(m)) => n
-                .iter()
-                .map(|n| (m * n.as_dvec3()).normalize_or_zero())
-                .collect(),
-            _ => vec![DVec3::ZERO; positions.len()],
-        };
+        let mut normals: Vec<DVec3> = (posed.normals).unwrap_or(vec![DVec3::ZERO; positions.len()]);
         let invalid: Vec<bool> = normals
             .iter()
             .map(|n| !(n.is_finite() && n.length() > 0.5))
@@ -1148,6 +1267,7 @@ impl Reader<'_> {
                 material,
             });
         }
+        Ok(())
     }
 }
 
