@@ -55,9 +55,14 @@ pub enum PrimitiveProblem {
     )]
     IlluminanceType { attribute: String, found: String },
     #[error(
-        "has no {attribute} attribute (use --missing-illuminance zero|skip to accept such primitives)"
+        "has no {attribute} attribute ({})",
+        if *gltfpack {
+            "gltfpack, which wrote this file, removes custom vertex attributes, -kv included: bake the file from before gltfpack"
+        } else {
+            "use --missing-illuminance zero|skip to accept such primitives"
+        }
     )]
-    IlluminanceMissing { attribute: String },
+    IlluminanceMissing { attribute: String, gltfpack: bool },
     #[error("has no POSITION attribute")]
     NoPositions,
     #[error("KHR_draco_mesh_compression: {reason}")]

@@ -144,6 +144,7 @@ pub fn build(
         ("non_triangle_primitives", w.non_triangle_primitives),
         ("missing_illuminance_zeroed", w.missing_illuminance_zeroed),
         ("missing_illuminance_skipped", w.missing_illuminance_skipped),
+        ("missing_color_0_white", w.missing_color_white),
     ]
     .into_iter()
     .filter(|(_, n)| *n > 0)

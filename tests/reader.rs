@@ -1038,3 +1038,36 @@ fn a_skinned_mesh_is_posed_by_its_joints() {
         "{message}"
     );
 }
+
+/// gltfpack removes every custom attribute: its file without illuminance gets an error that
+/// says so. Under `--attribute COLOR_0`, a primitive without COLOR_0 is white (glTF's
+/// definition; gltfpack drops a constant white one), counted.
+#[test]
+fn gltfpack_files_and_a_missing_color_0_are_explained() {
+    let (dir, mut json) = quad_variant("gltfpack");
+    json["asset"]["generator"] = "gltfpack 1.3".into();
+    let attributes = &mut json["meshes"][0]["primitives"][0]["attributes"];
+    attributes.as_object_mut().unwrap().remove("_ILLUMINANCE");
+    let path = dir.join("quad_gltfpack.gltf");
+    std::fs::write(&path, serde_json::to_vec(&json).unwrap()).unwrap();
+    let missing = load(&path, &LoadOptions::default());
+    let colour = LoadOptions {
+        attribute: "COLOR_0".into(),
+        illuminance_scale: 250.0,
+        ..LoadOptions::default()
+    };
+    let white = load(&path, &colour);
+    std::fs::remove_dir_all(&dir).ok();
+    let message = missing.unwrap_err().to_string();
+    assert!(
+        message.contains("has no _ILLUMINANCE attribute (gltfpack, which wrote this file, removes custom vertex attributes"),
+        "{message}"
+    );
+    let white = white.unwrap();
+    assert!(white
+        .vertices
+        .illuminance
+        .iter()
+        .all(|&e| e == Vec3::splat(250.0)));
+    assert_eq!(white.warnings.missing_color_white, 1);
+}

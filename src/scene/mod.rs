@@ -216,6 +216,9 @@ pub struct Warnings {
     pub missing_illuminance_skipped: usize,
     /// Primitives whose illuminance is VEC4: the alpha is ignored.
     pub illuminance_alpha_ignored: usize,
+    /// Primitives without COLOR_0 under `--attribute COLOR_0`: white, as glTF defines it
+    /// (1.0 of `--illuminance-scale` lux).
+    pub missing_color_white: usize,
     /// Names of extensions the file uses that lumatlas ignores.
     pub ignored_extensions: Vec<String>,
 }
@@ -266,6 +269,10 @@ impl Warnings {
             (
                 self.missing_illuminance_skipped,
                 "primitives without illuminance skipped",
+            ),
+            (
+                self.missing_color_white,
+                "primitives without COLOR_0 read as white (glTF's default)",
             ),
         ];
         let mut lines: Vec<String> = counts

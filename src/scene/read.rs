@@ -202,6 +202,8 @@ fn load_into(
         texture_sources: Vec::new(),
         illuminance_types: Vec::new(),
         warnings: Warnings::default(),
+        gltfpack: (document.as_json().asset.generator.as_deref())
+            .is_some_and(|g| g.starts_with("gltfpack")),
     };
     // Morph targets and skin weights are read only for meshes some placement deforms.
     let mut deformed: HashMap<usize, Deformed> = HashMap::new();
@@ -933,6 +935,8 @@ struct Reader<'a> {
     texture_sources: Vec<TextureSource>,
     illuminance_types: Vec<IlluminanceType>,
     warnings: Warnings,
+    /// The file says gltfpack wrote it: a missing illuminance attribute is then explained.
+    gltfpack: bool,
 }
 
 impl Reader<'_> {
@@ -966,12 +970,19 @@ impl Reader<'_> {
             .attributes()
             .find(|(semantic, _)| semantic.to_string() == self.options.attribute)
             .map(|(_, accessor)| accessor);
+        // glTF defines a missing COLOR_0 as white (gltfpack drops a constant white one).
+        let white = illuminance_accessor.is_none() && self.options.attribute == "COLOR_0";
         let illuminance = match &illuminance_accessor {
             Some(accessor) => Some(self.read_illuminance(accessor.clone())?),
+            None if white => {
+                self.warnings.missing_color_white += 1;
+                None
+            }
             None => match self.options.missing_illuminance {
                 MissingIlluminance::Error => {
                     return Err(PrimitiveProblem::IlluminanceMissing {
                         attribute: self.options.attribute.clone(),
+                        gltfpack: self.gltfpack,
                     })
                 }
                 MissingIlluminance::Skip => {
@@ -998,6 +1009,10 @@ impl Reader<'_> {
         .map(Vec3::from)
         .collect();
         let count = positions.len();
+        let illuminance = match white {
+            true => Some(vec![Vec3::splat(self.options.illuminance_scale); count]),
+            false => illuminance,
+        };
         let check_count = |accessor: &gltf::Accessor, semantic: &str, found: usize| {
             if found == count {
                 Ok(())
