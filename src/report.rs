@@ -149,6 +149,10 @@ pub fn build(
     .into_iter()
     .filter(|(_, n)| *n > 0)
     .map(|(k, n)| (k.to_string(), n.into()))
+    .chain(w.simplified_after_lighting.map(|ratio| {
+        let ratio = ratio as f64 / 100.0;
+        ("simplified_after_lighting".to_string(), ratio.into())
+    }))
     .chain((!w.ignored_extensions.is_empty()).then(|| {
         let names = w.ignored_extensions.clone();
         ("ignored_extensions".to_string(), names.into())

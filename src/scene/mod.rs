@@ -28,6 +28,7 @@ mod draco;
 mod meshopt;
 mod pose;
 pub mod read;
+mod refinement;
 mod texture;
 mod uri;
 
@@ -221,6 +222,10 @@ pub struct Warnings {
     pub missing_color_white: usize,
     /// Names of extensions the file uses that lumatlas ignores.
     pub ignored_extensions: Vec<String>,
+    /// A file from gltf-transform or gltfpack whose mesh looks simplified after it was lit
+    /// (`refinement.rs`): how many times longer than the typical edge the edges are across
+    /// which the illuminance jumps, in hundredths.
+    pub simplified_after_lighting: Option<u32>,
 }
 
 impl Warnings {
@@ -280,6 +285,12 @@ impl Warnings {
             .filter(|(n, _)| *n > 0)
             .map(|(n, what)| format!("{n} {what}"))
             .collect();
+        if let Some(ratio) = self.simplified_after_lighting {
+            lines.push(format!(
+                "the mesh looks simplified after lighting: its illuminance jumps sit on edges {:.1} × longer than the typical edge, where a lighting mesh is refined (a file from gltf-transform optimize: run it with --simplify false)",
+                ratio as f64 / 100.0
+            ));
+        }
         if !self.ignored_extensions.is_empty() {
             lines.push(format!(
                 "extensions ignored: {}",

@@ -17,7 +17,7 @@ use super::accessor::{
 use super::pose::{self, Influences, Pose, Target};
 use super::texture::encoded_texture;
 use super::{
-    draco, meshopt, uri, Bounds, Camera, IlluminanceType, Material, MaterialId, Scene,
+    draco, meshopt, refinement, uri, Bounds, Camera, IlluminanceType, Material, MaterialId, Scene,
     SourceSummary, TextureId, TextureRef, Triangle, Vertices, Warnings,
 };
 use crate::error::{LoadError, MeshName, PrimitiveProblem};
@@ -265,6 +265,14 @@ fn load_into(
         .collect();
     let mut vertices = staging.vertices;
     sanitise_illuminance(&mut vertices.illuminance, &mut warnings);
+    // Only where a pipeline tool wrote the file: plain files do not pay for the edge map.
+    let generator = document.as_json().asset.generator.as_deref().unwrap_or("");
+    if generator.starts_with("glTF-Transform") || generator.starts_with("gltfpack") {
+        let corners = staging.triangles.iter().map(|t| t.vertices);
+        warnings.simplified_after_lighting =
+            refinement::simplified_after_lighting(&staging.world, &vertices.illuminance, corners)
+                .map(|ratio| (ratio * 100.0).round() as u32);
+    }
     let mut triangles = staging.triangles;
     drop_outliers(&staging.world, &vertices.uv, &mut triangles, &mut warnings);
     let mut bounds = Bounds::EMPTY;
