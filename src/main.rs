@@ -39,8 +39,9 @@ struct InputArgs {
     /// Most triangles the scene may hold after instancing (checked before any geometry is read).
     #[arg(long, allow_negative_numbers = true, default_value_t = lumatlas::scene::read::DEFAULT_MAX_TRIANGLES)]
     max_triangles: u64,
-    /// Lux that a normalized integer illuminance of 1.0 means (UNSIGNED_BYTE / UNSIGNED_SHORT
-    /// data, COLOR_0 say, holds 0–1 of some unit; FLOAT is lux as it is).
+    /// Lux that an illuminance of 1.0 means where the data holds 0–1 of some unit: normalized
+    /// UNSIGNED_BYTE / UNSIGNED_SHORT, and a COLOR_n attribute of any type (glTF bounds a FLOAT
+    /// colour to 0–1); other FLOAT data is lux as it is.
     #[arg(long, allow_negative_numbers = true, default_value = "1", value_parser = parse_positive)]
     illuminance_scale: f32,
 }

@@ -901,4 +901,10 @@ fn report_json_names_the_extensions_a_bake_ignored_even_when_quiet() {
         "{}",
         report["warnings"]
     );
+    // report.html shows them too.
+    let html = std::fs::read_to_string(out_dir.join("report.html")).unwrap();
+    assert!(
+        html.contains("ignored_extensions: KHR_lights_punctual"),
+        "no ignored extensions in report.html"
+    );
 }

@@ -1057,7 +1057,24 @@ fn gltfpack_files_and_a_missing_color_0_are_explained() {
         ..LoadOptions::default()
     };
     let white = load(&path, &colour);
+    // A FLOAT COLOR_0 holds 0–1 too (glTF bounds it): the scale applies as to integers.
+    let attributes = &mut json["meshes"][0]["primitives"][0]["attributes"];
+    attributes["COLOR_0"] = 3.into();
+    std::fs::write(&path, serde_json::to_vec(&json).unwrap()).unwrap();
+    let float = load(&path, &colour);
     std::fs::remove_dir_all(&dir).ok();
+    let plain = read("data/quad_external.gltf");
+    for (a, b) in plain
+        .vertices
+        .illuminance
+        .iter()
+        .zip(&float.unwrap().vertices.illuminance)
+    {
+        assert!(
+            (*a * 250.0 - *b).abs().max_element() < 1e-3,
+            "{a} × 250 is not {b}"
+        );
+    }
     let message = missing.unwrap_err().to_string();
     assert!(
         message.contains("has no _ILLUMINANCE attribute (gltfpack, which wrote this file, removes custom vertex attributes"),

@@ -51,8 +51,9 @@ pub struct LoadOptions {
     /// declared counts (after instancing) and image headers, before any geometry is read or
     /// image decoded. Default: `None`, no check.
     pub memory: Option<MemoryLimit>,
-    /// Lux that a normalized integer illuminance of 1.0 means (normalized data holds 0–1 of
-    /// some unit). Default: 1, which suits `--white auto`. FLOAT illuminance is lux as it is.
+    /// Lux that an illuminance of 1.0 means where the data holds 0–1 of some unit: normalized
+    /// integers, and a COLOR_n attribute of any type (glTF bounds a FLOAT colour to 0–1).
+    /// Default: 1, which suits `--white auto`. Other FLOAT illuminance is lux as it is.
     pub illuminance_scale: f32,
 }
 
@@ -1160,7 +1161,9 @@ impl Reader<'_> {
         if !self.illuminance_types.contains(&kind) {
             self.illuminance_types.push(kind);
         }
-        let scale = if normalized {
+        // 0–1 of some unit: normalized integers, and a vertex colour of any type (glTF bounds
+        // a FLOAT COLOR_n to 0–1 as well).
+        let scale = if normalized || self.options.attribute.starts_with("COLOR_") {
             self.options.illuminance_scale
         } else {
             1.0

@@ -201,6 +201,19 @@ pub fn write_to(w: &mut impl Write, report: &Report, settings: &Settings) -> std
         "peak memory",
         format!("{:.0} MB", report.peak_rss_bytes as f64 / 1e6),
     )?;
+    if !report.warnings.is_empty() {
+        // What the input had that the bake counted, dropped or ignored (report.json's warnings).
+        let warnings: Vec<String> = (report.warnings.iter())
+            .map(|(k, v)| match v.as_array() {
+                Some(names) => {
+                    let names: Vec<&str> = names.iter().filter_map(|n| n.as_str()).collect();
+                    format!("{k}: {}", names.join(", "))
+                }
+                None => format!("{k}: {v}"),
+            })
+            .collect();
+        row(w, "input warnings", escape(&warnings.join("; ")))?;
+    }
     writeln!(w, "</table>")?;
     write_live(w, report)?;
     write_options(w, settings)?;
