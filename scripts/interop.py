@@ -25,10 +25,16 @@ points alone would not see a surface only the reference has).
 
 Compressed variants (Draco, meshopt, WebP) also get a twin: the variant decoded by glTF
 Transform's libraries (Google's draco3dgltf, meshoptimizer's decoder, sharp's libwebp) and
-written uncompressed, baked by lumatlas today. The twin's PSNR against the reference is what the
-compression itself loses (the bars below come from it), and once lumatlas decodes the variant
-itself its bake must match the twin's bake as a lossless variant matches the reference (PSNR at
-least the floor - 1 dB). Two controls, broken on purpose, must be rejected.
+written uncompressed, baked by lumatlas. The twin's PSNR against the reference is what the
+compression itself loses (the bars below come from it), and lumatlas's bake of the variant itself
+must match the twin's bake as a lossless variant matches the reference (PSNR at least the floor
+- 1 dB).
+
+Some variants no tool writes are our own edits (PY below): the illuminance as COLOR_0 (16-bit and
+FLOAT), morph targets and a skin whose displayed shape is the input's (lossless only if lumatlas
+poses them as glTF says). Four controls, broken on purpose, must be rejected: the illuminance
++3 %, a node missing, the morphed scene without its weights, the skin without its inverse bind
+matrices.
 
 Prints a table and exits 1 when a result does not match its expectation (listed under the
 table), 2 on bad usage, 0 otherwise. Variants marked `pending` wait on a lumatlas change
@@ -72,25 +78,27 @@ FLOOR_MARGIN_DB = 1.0
 # Bakes of the COLOR_0 variants: the illuminance carried as a vertex colour (what gltfpack keeps;
 # it drops custom attributes such as _ILLUMINANCE), 1.0 meaning {scale} lux. See to_color0().
 COLOR0_BAKE = ["--attribute", "COLOR_0", "--illuminance-scale", "{scale}"]
+# FLOAT COLOR_0 (0-1 as glTF requires, see to_color0_float): lumatlas reads FLOAT as lux as it
+# is, --illuminance-scale applying to normalized integers only, so this bakes it at scale 1 and
+# the reference's white point divided by the scale: the same display under the linear tone map
+# (a bake's own --white replaces PINNED).
+COLOR0_FLOAT_BAKE = ["--attribute", "COLOR_0", "--white", "{white_over_scale}"]
 
 
 def variants():
     return [
         # --- geometry encodings, on the Cornell box (its floor is textured, 256x256 tiles) -----
         V("quantize", "cornell", [GT("quantize")], LOSSLESS, proof=uses("KHR_mesh_quantization")),
-        V("meshopt", "cornell", [GT("meshopt")], LOSSLESS, twin=True, proof=uses("EXT_meshopt_compression"),
-          pending="EXT_meshopt_compression decoder"),
+        V("meshopt", "cornell", [GT("meshopt")], LOSSLESS, twin=True, proof=uses("EXT_meshopt_compression")),
         # Draco quantizes each primitive over its own range (_ILLUMINANCE in 12 bits: 0.17 lux
         # steps on the walls), which the display does not show: the twin measured 67.2 dB, above
         # the floor (60.2), so the bar is the lossless one.
-        V("draco", "cornell", [GT("draco")], LOSSLESS, twin=True, proof=uses("KHR_draco_mesh_compression"),
-          pending="KHR_draco_mesh_compression decoder"),
+        V("draco", "cornell", [GT("draco")], LOSSLESS, twin=True, proof=uses("KHR_draco_mesh_compression")),
         # optimize's defaults simplify the mesh (36,788 triangles to 1,443), so the per-vertex
         # illuminance is resampled much more coarsely: lossy by construction. Twin: 23.9 dB.
-        V("optimize", "cornell", [GT("optimize")], LOSSY(22.5), twin=True, proof=uses("EXT_meshopt_compression"),
-          pending="EXT_meshopt_compression decoder"),
+        V("optimize", "cornell", [GT("optimize")], LOSSY(22.5), twin=True, proof=uses("EXT_meshopt_compression")),
         V("optimize-nosimplify", "cornell", [GT("optimize", "--simplify", "false")], LOSSLESS,
-          proof=uses("EXT_meshopt_compression"), pending="EXT_meshopt_compression decoder"),
+          proof=uses("EXT_meshopt_compression")),
         V("weld", "cornell", [GT("weld")], LOSSLESS),
         V("reorder", "cornell", [GT("reorder")], LOSSLESS),
         # --- scene graph and data layout, on the rig (the Cornell box with a hierarchy, shared,
@@ -106,15 +114,11 @@ def variants():
         # twin measured 53.66 dB, the floor 53.65 (the gallery: 49.0 against 45.4, the Cornell
         # box 60.4 against 60.2), so the bar is the lossless one. ("gallery" here costs ~45 s
         # more: 14 s a bake.)
-        V("webp", "room", [GT("webp")], LOSSLESS, twin=True, proof=uses("EXT_texture_webp"),
-          pending="EXT_texture_webp decoder"),
-        # --- gltfpack: drops _ILLUMINANCE, which lumatlas should say and name gltfpack --------
-        V("gltfpack", "cornell", [PACK()], FAILS(4, "gltfpack"), proof=uses("KHR_texture_transform"),
-          pending="a gltfpack hint in the missing-attribute error"),
-        V("gltfpack-c", "cornell", [PACK("-c")], FAILS(4, "gltfpack"), proof=uses("EXT_meshopt_compression"),
-          pending="EXT_meshopt_compression decoder, then the gltfpack hint"),
-        V("gltfpack-noq", "cornell", [PACK("-noq")], FAILS(4, "gltfpack"),
-          pending="a gltfpack hint in the missing-attribute error"),
+        V("webp", "room", [GT("webp")], LOSSLESS, twin=True, proof=uses("EXT_texture_webp")),
+        # --- gltfpack: drops _ILLUMINANCE, which lumatlas says, naming gltfpack --------------
+        V("gltfpack", "cornell", [PACK()], FAILS(4, "gltfpack"), proof=uses("KHR_texture_transform")),
+        V("gltfpack-c", "cornell", [PACK("-c")], FAILS(4, "gltfpack"), proof=uses("EXT_meshopt_compression")),
+        V("gltfpack-noq", "cornell", [PACK("-noq")], FAILS(4, "gltfpack")),
         # --- the way through gltfpack: illuminance as COLOR_0 (see to_color0) ------------------
         V("color0-u16", "cornell", [PY(to_color0)], LOSSLESS, bake=COLOR0_BAKE),
         # 8-bit COLOR_0 (gltf-transform quantize --quantize-color 8, the default): 9 lux steps on
@@ -123,17 +127,21 @@ def variants():
         V("color0-quantize", "cornell", [PY(to_color0), GT("quantize")], LOSSY(41.0), bake=COLOR0_BAKE),
         # gltfpack: 8-bit colour, quantized positions, normals and texture coordinates (the
         # floor's through KHR_texture_transform), meshes merged; and it drops the lamp's COLOR_0,
-        # all white, since an absent COLOR_0 means white in glTF, which lumatlas reads as a
-        # missing attribute (exit 4). -white: that COLOR_0 put back (our edit): what lumatlas
-        # would bake if it read an absent COLOR_0 as glTF does.
+        # all white, since an absent COLOR_0 means white in glTF, which lumatlas reads so under
+        # --attribute COLOR_0 (its bake wrote the same scene and atlases, byte for byte, as with
+        # that COLOR_0 put back as normalized 255s).
         V("color0-gltfpack", "cornell", [PY(to_color0), PACK()], LOSSY(41.0), bake=COLOR0_BAKE,
-          proof=uses("KHR_texture_transform"),
-          pending="an absent COLOR_0 read as white (glTF's default) under --attribute COLOR_0"),
-        V("color0-gltfpack-white", "cornell", [PY(to_color0), PACK(), PY(white_color0)], LOSSY(41.0),
-          bake=COLOR0_BAKE, proof=uses("KHR_texture_transform")),
+          proof=uses("KHR_texture_transform")),
+        V("color0-float", "cornell", [PY(to_color0_float)], LOSSLESS, bake=COLOR0_FLOAT_BAKE),
+        # --- posed geometry (our edits): morph targets and a skin whose displayed shape is the
+        # input's, so lossless; their controls show the shape before the pose -------------------
+        V("morph", "cornell", [PY(morphed(weights=True))], LOSSLESS, proof=("morph targets", has_targets)),
+        V("skin", "cornell", [PY(skinned(bind=True))], LOSSLESS, proof=("a skin", has_skin)),
         # --- controls: broken on purpose (our edits), the measure must reject them ---------------
         V("control-E+3%", "cornell", [PY(scaled_illuminance(1.03))], DETECTED),
         V("control-no-blocks", "cornell", [PY(without_node("Blocks"))], DETECTED),
+        V("control-morph-base", "cornell", [PY(morphed(weights=False))], DETECTED),
+        V("control-skin-unbound", "cornell", [PY(skinned(bind=False))], DETECTED),
     ]
 
 
@@ -154,6 +162,14 @@ def flat(doc, src):
 
 def has_sparse(doc, src):
     return any("sparse" in a for a in doc.get("accessors", []))
+
+
+def has_targets(doc, src):
+    return any("targets" in p for m in doc["meshes"] for p in m["primitives"])
+
+
+def has_skin(doc, src):
+    return bool(doc.get("skins")) and any("skin" in n for n in doc["nodes"])
 
 
 # Inputs: a committed sample, or a scene made from one by our own edit (then baked as the
@@ -420,8 +436,10 @@ def to_color0(src, dst, context):
             e = read_accessor(doc, binary, attributes.pop("_ILLUMINANCE")).astype(np.float64)
             if e.shape[1] == 1:
                 e = np.repeat(e, 3, axis=1)
-            c = np.round(np.clip(e[:, :3] / scale, 0, 1) * 65535).astype("<u2")
+            c = np.zeros((len(e), 4), dtype="<u2")  # VEC3 in 8-byte strides: glTF aligns elements to 4 bytes
+            c[:, :3] = np.round(np.clip(e[:, :3] / scale, 0, 1) * 65535)
             view = add_view(doc, binary, c.tobytes(), 34962)
+            doc["bufferViews"][view]["byteStride"] = 8
             doc["accessors"].append(
                 {"bufferView": view, "componentType": 5123, "normalized": True, "count": len(c), "type": "VEC3"}
             )
@@ -429,21 +447,112 @@ def to_color0(src, dst, context):
     write_glb(dst, doc, binary)
 
 
-def white_color0(src, dst, context):
-    """COLOR_0 = white (normalized UNSIGNED_BYTE 255) on every triangle primitive without one:
-    glTF's meaning of an absent COLOR_0, written out."""
+def to_color0_float(src, dst, context):
+    """_ILLUMINANCE as FLOAT VEC3 COLOR_0: E / scale clipped to [0, 1] as to_color0 writes it (glTF
+    requires FLOAT colours within 0..1), scale from color0_scale(); sets context["color0_scale"].
+    Baked with COLOR0_FLOAT_BAKE."""
     doc, binary = read_glb(src)
+    scale = context["color0_scale"] = color0_scale(doc, binary, context["white"])
     for mesh in doc["meshes"]:
         for prim in mesh["primitives"]:
-            if prim.get("mode", 4) == 4 and "COLOR_0" not in prim["attributes"]:
-                count = doc["accessors"][prim["attributes"]["POSITION"]]["count"]
-                view = add_view(doc, binary, b"\xff" * (4 * count), 34962)
-                doc["bufferViews"][view]["byteStride"] = 4
-                doc["accessors"].append(
-                    {"bufferView": view, "componentType": 5121, "normalized": True, "count": count, "type": "VEC3"}
-                )
-                prim["attributes"]["COLOR_0"] = len(doc["accessors"]) - 1
+            attributes = prim["attributes"]
+            if "_ILLUMINANCE" not in attributes:
+                continue
+            e = read_accessor(doc, binary, attributes.pop("_ILLUMINANCE")).astype(np.float64)
+            if e.shape[1] == 1:
+                e = np.repeat(e, 3, axis=1)
+            attributes["COLOR_0"] = add_float_accessor(doc, binary, np.clip(e[:, :3] / scale, 0, 1), "VEC3")
     write_glb(dst, doc, binary)
+
+
+def displacement(p, n):
+    """A per-vertex offset, m: 5 cm along the normal plus up to 3 cm varying over the surface."""
+    wave = np.stack([np.sin(5 * p[:, 1] + 1), np.cos(4 * p[:, 2]), np.sin(3 * p[:, 0] + 2)], axis=1)
+    return 0.05 * n + 0.03 * wave
+
+
+def morphed(weights):
+    """Every primitive's POSITION moved by -d (see displacement) and a POSITION morph target put
+    back: on Blocks +d at the mesh's default weight 1; on Box +2d at the node's weight 0.5 over
+    the mesh's 0.25 (the node's weights win). The shape shown is the input's. weights=False: the
+    targets without any weights (all 0), so the moved base shape is shown (a control)."""
+    def edit(src, dst, context):
+        doc, binary = read_glb(src)
+        names = {n.get("name"): i for i, n in enumerate(doc["nodes"])}
+        for name, factor, mesh_weights, node_weights in (("Blocks", 1.0, [1.0], None), ("Box", 2.0, [0.25], [0.5])):
+            node = doc["nodes"][names[name]]
+            mesh = doc["meshes"][node["mesh"]]
+            for prim in mesh["primitives"]:
+                attributes = prim["attributes"]
+                p = read_accessor(doc, binary, attributes["POSITION"]).astype(np.float64)
+                d = displacement(p, read_accessor(doc, binary, attributes["NORMAL"]).astype(np.float64))
+                attributes["POSITION"] = add_float_accessor(doc, binary, p - d, "VEC3")
+                prim["targets"] = [{"POSITION": add_float_accessor(doc, binary, factor * d, "VEC3")}]
+            if weights:
+                mesh["weights"] = mesh_weights
+                if node_weights is not None:
+                    node["weights"] = node_weights
+        write_glb(dst, doc, binary)
+
+    edit.__name__ = "morph targets" + ("" if weights else ", no weights")
+    return edit
+
+
+def quat(axis, degrees):
+    axis = np.asarray(axis, dtype=np.float64) / np.linalg.norm(axis)
+    h = math.radians(degrees) / 2
+    return [*(math.sin(h) * axis).tolist(), math.cos(h)]
+
+
+def skinned(bind):
+    """The Blocks mesh skinned to two joints under a "Skeleton" node, each joint translated,
+    rotated (and the second scaled), the inverse bind matrices the inverses of the joints' world
+    matrices, so the pose is the input's whatever the weights: 0.3-0.7 on the first joint, the
+    rest on the second, varying per vertex. The Blocks node gets a bogus translation, which glTF
+    says a skinned mesh ignores. bind=False: identity inverse bind matrices (a control)."""
+    def edit(src, dst, context):
+        doc, binary = read_glb(src)
+        nodes = doc["nodes"]
+        blocks = next(i for i, n in enumerate(nodes) if n.get("name") == "Blocks")
+        second = len(nodes)
+        nodes.append({"name": "Joint1", "translation": [0.6, 0.3, -0.4], "rotation": quat([1, 2, 0.5], 35.0),
+                      "scale": [1.25, 1.25, 1.25]})
+        nodes.append({"name": "Joint0", "translation": [-0.3, 0.5, 0.2], "rotation": quat([1, 0, 0], -20.0),
+                      "children": [second]})
+        nodes.append({"name": "Skeleton", "translation": [0.4, -0.2, 0.3], "rotation": quat_y(25.0),
+                      "children": [second + 1]})
+        joints, root = [second + 1, second], second + 2
+        scene = doc["scenes"][doc.get("scene", 0)]
+        scene["nodes"].append(root)
+        g = Gltf.__new__(Gltf)
+        g.doc, g.buffers = doc, [bytes(binary)]
+        world = g.world_matrices()
+        ibm = np.stack([np.linalg.inv(world[j]) if bind else np.eye(4) for j in joints])
+        # Column-major, as glTF stores matrices.
+        data = np.ascontiguousarray(ibm.transpose(0, 2, 1), dtype="<f4").reshape(-1, 16)
+        doc["accessors"].append({"bufferView": add_view(doc, binary, data.tobytes()), "componentType": 5126,
+                                 "count": len(joints), "type": "MAT4"})
+        doc.setdefault("skins", []).append(
+            {"name": "Rig", "joints": joints, "skeleton": root, "inverseBindMatrices": len(doc["accessors"]) - 1})
+        node = nodes[blocks]
+        node["skin"] = len(doc["skins"]) - 1
+        node["translation"] = [0.0, 3.0, 0.0]
+        for prim in doc["meshes"][node["mesh"]]["primitives"]:
+            p = read_accessor(doc, binary, prim["attributes"]["POSITION"]).astype(np.float64)
+            w = 0.5 + 0.2 * np.sin(7 * p[:, 0] + 3 * p[:, 1] + 5 * p[:, 2])
+            weights = np.zeros((len(p), 4), dtype="<f4")
+            weights[:, 0] = w
+            weights[:, 1] = 1 - weights[:, 0]
+            index = np.zeros((len(p), 4), dtype="u1")
+            index[:, 1] = 1
+            view = add_view(doc, binary, index.tobytes(), 34962)
+            doc["accessors"].append({"bufferView": view, "componentType": 5121, "count": len(p), "type": "VEC4"})
+            prim["attributes"]["JOINTS_0"] = len(doc["accessors"]) - 1
+            prim["attributes"]["WEIGHTS_0"] = add_float_accessor(doc, binary, weights, "VEC4")
+        write_glb(dst, doc, binary)
+
+    edit.__name__ = "skin" + ("" if bind else ", identity inverse bind matrices")
+    return edit
 
 
 def scaled_illuminance(factor):
@@ -624,8 +733,10 @@ def compare(variant, reference, samples=SAMPLES, seed=SEED, tolerance=TOLERANCE_
     diff = shown[found] - reference.display(rface, rbary)
     squares = (diff**2).sum(axis=1)
     mse = squares.mean() / 3 if len(squares) else float("inf")
-    psnr = 99.0 if mse == 0 else min(99.0, 10 * math.log10(255.0**2 / mse))
-    sigma = 10 / math.log(10) * squares.std() / max(squares.mean(), 1e-30) / math.sqrt(max(1, len(squares)))
+    # No point located (the whole surface moved): 0 dB, the unlocated fraction says why.
+    psnr = 99.0 if mse == 0 else 0.0 if math.isinf(mse) else min(99.0, 10 * math.log10(255.0**2 / mse))
+    sigma = 10 / math.log(10) * squares.std() / max(squares.mean(), 1e-30) / math.sqrt(len(squares)) \
+        if len(squares) else float("nan")
     return {
         "psnr": psnr,
         "sigma": float(sigma),
@@ -754,8 +865,10 @@ class Runner:
                     result.update(rc=None, err=f"{describe_step(step)} failed (exit {rc}): {last}")
                     return result
             current = out
-        extra = [a.format(scale=f"{ref.get('color0_scale', 1.0):.9g}", white=f"{ref['white']:.9g}")
-                 for a in PINNED + v.bake]
+        scale = ref.get("color0_scale", 1.0)
+        extra = [a.format(scale=f"{scale:.9g}", white=f"{ref['white']:.9g}",
+                          white_over_scale=f"{ref['white'] / scale:.9g}")
+                 for a in ([] if "--white" in v.bake else PINNED) + v.bake]
         rc, err, outdir = self.bake(current, extra, tag)
         result.update(rc=rc, err=err, size=os.path.getsize(current))
         if v.proof is not None:

@@ -2,8 +2,9 @@
 # The whole test suite: formatting and lints, the Rust tests, the Khronos glTF validator on the
 # samples and their bakes, the baked VRML in a real VRML97 browser, and the cross-checks with
 # other people's tools (trimesh, pyrender, view3dscene, X_ITE and three.js in Chromium), including
-# proof that they can fail. Installs what it needs (see validate_gltf.sh, render_vrml.sh,
-# browser_test.sh, threejs_test.sh and python_env.sh).
+# proof that they can fail, and the interop test with gltf-transform and gltfpack's files.
+# Installs what it needs (see validate_gltf.sh, render_vrml.sh, browser_test.sh,
+# threejs_test.sh, interop.sh and python_env.sh).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -62,3 +63,8 @@ cargo run --release --quiet -- bake samples/cornell.glb -o "$cornell"
 gallery="$(mktemp -d)"
 cargo run --release --quiet -- bake samples/gallery.glb -o "$gallery"
 "$python" scripts/crosscheck.py samples/gallery.glb "$gallery"
+echo "== interop: what gltf-transform and gltfpack write bakes as the unprocessed input displays"
+# Variants of the Cornell box and the room (quantized, meshopt, Draco, WebP, instanced, morphed,
+# skinned, COLOR_0, …), each bake compared with the plain input's by sampling the displayed
+# atlases (about 2.5 minutes).
+scripts/interop.sh target/release/lumatlas
