@@ -563,6 +563,16 @@ const BAD: &[(&str, ErrorKind, &[&str])] = &[
         &["not a valid glTF 2.0 file", "declares a length of 11 bytes"],
     ),
     (
+        "quantized_scale_zero.gltf",
+        ErrorKind::InvalidInput,
+        &["the scene holds no triangles"],
+    ),
+    (
+        "instancing_counts_differ.gltf",
+        ErrorKind::InvalidInput,
+        &["node 0 has an invalid transform (its EXT_mesh_gpu_instancing attributes hold different numbers of instances)"],
+    ),
+    (
         "draco_truncated.gltf",
         ErrorKind::InvalidInput,
         &["primitive 0: KHR_draco_mesh_compression: the stream is malformed or truncated"],
