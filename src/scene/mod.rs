@@ -25,6 +25,7 @@
 
 mod accessor;
 mod draco;
+mod hierarchy;
 mod meshopt;
 mod pose;
 pub mod read;
