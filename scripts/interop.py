@@ -32,9 +32,10 @@ must match the twin's bake as a lossless variant matches the reference (PSNR at 
 
 Some variants no tool writes are our own edits (PY below): the illuminance as COLOR_0 (16-bit and
 FLOAT), morph targets and a skin whose displayed shape is the input's (lossless only if lumatlas
-poses them as glTF says). Four controls, broken on purpose, must be rejected: the illuminance
-+3 %, a node missing, the morphed scene without its weights, the skin without its inverse bind
-matrices.
+poses them as glTF says), the textured floor's UVs under a KHR_texture_transform. Five controls,
+broken on purpose, must be rejected: the illuminance +3 %, a node missing, the morphed scene
+without its weights, the skin without its inverse bind matrices, the transformed UVs without
+their transform.
 
 Prints a table and exits 1 when a result does not match its expectation (listed under the
 table), 2 on bad usage, 0 otherwise. Variants marked `pending` wait on a lumatlas change
@@ -137,11 +138,17 @@ def variants():
         # input's, so lossless; their controls show the shape before the pose -------------------
         V("morph", "cornell", [PY(morphed(weights=True))], LOSSLESS, proof=("morph targets", has_targets)),
         V("skin", "cornell", [PY(skinned(bind=True))], LOSSLESS, proof=("a skin", has_skin)),
+        # --- texture coordinates under KHR_texture_transform (our edit): the floor's UVs replaced
+        # by the inverse of a transform put on its base colour texture, so the texels shown are
+        # the input's (see texture_transformed) -------------------------------------------------
+        V("texture-transform", "cornell", [PY(texture_transformed(extension=True))], LOSSLESS,
+          proof=uses("KHR_texture_transform")),
         # --- controls: broken on purpose (our edits), the measure must reject them ---------------
         V("control-E+3%", "cornell", [PY(scaled_illuminance(1.03))], DETECTED),
         V("control-no-blocks", "cornell", [PY(without_node("Blocks"))], DETECTED),
         V("control-morph-base", "cornell", [PY(morphed(weights=False))], DETECTED),
         V("control-skin-unbound", "cornell", [PY(skinned(bind=False))], DETECTED),
+        V("control-texture-transform-dropped", "cornell", [PY(texture_transformed(extension=False))], DETECTED),
     ]
 
 
@@ -552,6 +559,59 @@ def skinned(bind):
         write_glb(dst, doc, binary)
 
     edit.__name__ = "skin" + ("" if bind else ", identity inverse bind matrices")
+    return edit
+
+
+# The transform texture_transformed() puts on base colour textures: every parameter away from
+# its default, the scales unequal (a transposed rotation, or scale applied before rotation
+# instead of after, shows).
+TEXTURE_TRANSFORM = {"offset": [0.25, -0.5], "rotation": 0.7, "scale": [2.0, 0.5]}
+
+
+def texture_transform_inverse(uv, t):
+    """The UVs that KHR_texture_transform `t` maps to `uv`. The extension's matrix is
+    T(offset) . R(rotation) . S(scale) with R = [[cos, sin], [-sin, cos]] (rows): u' = ox + cos
+    sx u + sin sy v, v' = oy - sin sx u + cos sy v. That is what its example JSON says (offset
+    [0, 1], rotation pi/2, scale 0.5 takes the lower left quadrant, v down) and what three.js,
+    Babylon.js and the TextureTransformTest sample model do; the README's GLSL listing, read
+    column-major, is the transpose (KhronosGroup/glTF issue 1563). Inverse: S^-1 R^T (uv - o)."""
+    (ox, oy), r, (sx, sy) = t["offset"], t["rotation"], t["scale"]
+    c, s = math.cos(r), math.sin(r)
+    du, dv = uv[:, 0] - ox, uv[:, 1] - oy
+    return np.stack([(c * du - s * dv) / sx, (s * du + c * dv) / sy], axis=1)
+
+
+def texture_transformed(extension):
+    """Every primitive whose material has a base colour texture gets, for the coordinate set that
+    texture reads, the inverse of TEXTURE_TRANSFORM's UVs (FLOAT), and the material's
+    baseColorTexture gets that transform as KHR_texture_transform (used and required: without
+    it the file shows other texels), so the texels shown are the input's. extension=False: the
+    same UVs without the extension (a control)."""
+    def edit(src, dst, context):
+        doc, binary = read_glb(src)
+        textured = set()
+        for mesh in doc["meshes"]:
+            for prim in mesh["primitives"]:
+                info = doc["materials"][prim["material"]].get("pbrMetallicRoughness", {}).get("baseColorTexture") \
+                    if "material" in prim else None
+                if info is None:
+                    continue
+                semantic = f"TEXCOORD_{info.get('texCoord', 0)}"
+                uv = read_accessor(doc, binary, prim["attributes"][semantic]).astype(np.float64)
+                prim["attributes"][semantic] = add_float_accessor(
+                    doc, binary, texture_transform_inverse(uv, TEXTURE_TRANSFORM), "VEC2")
+                textured.add(prim["material"])
+        if not textured:
+            raise SystemExit(f"interop: {src}: no primitive with a base colour texture")
+        if extension:
+            for m in textured:
+                info = doc["materials"][m]["pbrMetallicRoughness"]["baseColorTexture"]
+                info.setdefault("extensions", {})["KHR_texture_transform"] = dict(TEXTURE_TRANSFORM)
+            for key in ("extensionsUsed", "extensionsRequired"):
+                doc[key] = sorted(set(doc.get(key, [])) | {"KHR_texture_transform"})
+        write_glb(dst, doc, binary)
+
+    edit.__name__ = "UVs under KHR_texture_transform" + ("" if extension else ", the extension dropped")
     return edit
 
 
@@ -980,7 +1040,8 @@ def main():
         print(f"  {name:8s} {f['psnr']:6.2f} dB +-{f['sigma']:.2f} (unlocated {f['unlocated']:.3%}, area "
               f"{f['area_change']:+.3%}); white {ref['white']:.6g}; the reference's own report.json error "
               f"{ref['self_psnr']:.2f} dB")
-    header = (f"{'variant':22s} {'input':8s} {'exit':>4s} {'PSNR':>6s} {'twin':>6s} {'vs twin':>7s}  "
+    width = max([22] + [len(v.name) for v in chosen])
+    header = (f"{'variant':{width}s} {'input':8s} {'exit':>4s} {'PSNR':>6s} {'twin':>6s} {'vs twin':>7s}  "
               f"{'expected':32s} verdict")
     print(header)
     print("-" * len(header))
@@ -1008,9 +1069,9 @@ def main():
             word = "MISMATCH" + (" (pending)" if v.pending else "")
             failures += 1
         rc = "-" if r.get("rc") is None else str(r["rc"])
-        print(f"{v.name:22s} {v.input:8s} {rc:>4s} {cell(m)} {cell(tw)} {cell(vt):>7s}  {expected:32s} {word}")
+        print(f"{v.name:{width}s} {v.input:8s} {rc:>4s} {cell(m)} {cell(tw)} {cell(vt):>7s}  {expected:32s} {word}")
         if r.get("err") and r.get("rc") != 0:
-            print(f"{'':24s}stderr: {r['err'][:140]}")
+            print(f"{'':{width + 2}s}stderr: {r['err'][:140]}")
     print(f"PSNR: the variant's bake against the reference bake (dB, {args.samples} points); twin: the variant "
           "decoded by glTF Transform, written uncompressed and baked, against the reference; vs twin: the "
           "variant's bake against the twin's (bar: the floor's). 99: the same files.")
