@@ -3,9 +3,8 @@
 # samples with npm @gltf-transform/cli and gltfpack (quantize, meshopt, draco, webp, instance,
 # optimize, weld, dedup, prune, flatten, join, reorder, sparse; gltfpack, -c, -noq) and by our own
 # edits (illuminance as COLOR_0, morph targets, a skin, a texture transform, broken controls),
-# bakes each and compares
-# its display with the bake of the unprocessed input; see scripts/interop.py, whose top holds the
-# variants and what is expected of each.
+# bakes each and compares its display with the bake of the unprocessed input; see
+# scripts/interop.py, whose top holds the variants and what is expected of each.
 #
 # Usage: scripts/interop.sh [LUMATLAS] [interop.py options: --only a,b --keep --workdir DIR ...]
 #   LUMATLAS: the binary to test (default target/release/lumatlas).
