@@ -362,6 +362,27 @@ mod tests {
             }
         }
 
+        // Quaternion: unit rotations (EXT_mesh_gpu_instancing's ROTATION) at 12 bits, stride 8.
+        let h = std::f32::consts::FRAC_1_SQRT_2;
+        let rotations = [
+            [0.0f32, 0.0, 0.0, 1.0],
+            [0.0, 0.0, h, h],
+            [0.5, -0.5, 0.5, 0.5],
+        ];
+        let encoded = meshopt::encode_filter_quat(&rotations, 12);
+        let vertex = meshopt::encode_vertex_buffer(&encoded).unwrap();
+        let bytes = stream("ATTRIBUTES", "QUATERNION", 8, 3, vertex.len())
+            .decode(&vertex)
+            .unwrap();
+        for (q, e) in rotations.iter().zip(bytes.chunks(8)) {
+            let c: Vec<f32> = (0..4)
+                .map(|i| i16::from_le_bytes([e[2 * i], e[2 * i + 1]]) as f32 / 32767.0)
+                .collect();
+            // q and −q are the same rotation.
+            let dot: f32 = q.iter().zip(&c).map(|(a, b)| a * b).sum();
+            assert!(dot.abs() > 0.999, "{q:?} decoded as {c:?}");
+        }
+
         // Exponential: floats of any magnitude (illuminance in lux) at stride 12.
         let values = [[0.0f32, 1.0, 53_000.25], [1e-3, -7.5, 12.0]];
         let encoded = meshopt::encode_filter_exp(&values, 24, meshopt::EncodeExpMode::Separate);
