@@ -1098,3 +1098,16 @@ fn gltfpack_files_and_a_missing_color_0_are_explained() {
         .all(|&e| e == Vec3::splat(250.0)));
     assert_eq!(white.warnings.missing_color_white, 1);
 }
+
+/// The limits are checked on the counts a Draco primitive declares, before its stream is
+/// decoded: a truncated stream over the triangle limit is refused for the limit.
+#[test]
+fn draco_counts_meet_the_limits_before_decoding() {
+    let options = LoadOptions {
+        max_triangles: 1,
+        ..LoadOptions::default()
+    };
+    let error = load(&data("bad/draco_truncated.gltf"), &options).unwrap_err();
+    assert_eq!(error.kind(), ErrorKind::Caller, "{error}");
+    assert!(error.to_string().contains("2 triangles"), "{error}");
+}

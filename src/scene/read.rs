@@ -167,19 +167,22 @@ fn load_into(
     let gltf = parse(&bytes).map_err(parse_error)?;
     let transforms = node_transforms(path, &json, gltf.document.nodes().len())?;
     let mut buffers = load_buffers(path, &json, &gltf.document, gltf.blob)?;
+    // Before placements: instancing attributes may be compressed too.
     meshopt::decompress(path, &json, &mut buffers)?;
-    let document = draco::decompress(path, &json, gltf.document, &mut buffers, &options.attribute)?;
 
-    // Step 2 - flatten the node hierarchy into (mesh, world matrix) placements, and check the
-    // triangles they make against the limit before any geometry is read.
-    let (placements, cameras) = placements(path, &document, &transforms, &buffers)?;
-    let declared = |per_primitive: fn(&gltf::Primitive) -> u64| {
-        placements
-            .iter()
-            .map(|(mesh, _)| mesh.primitives().map(|p| per_primitive(&p)).sum::<u64>())
-            .fold(0, u64::saturating_add)
+    // Step 2 - flatten the node hierarchy into (mesh, pose) placements, and check the triangles
+    // they make against the limits before any geometry is read or decompressed (the accessor
+    // counts a Draco primitive declares are its decoded counts).
+    let (count, vertices) = {
+        let (placements, _) = placements(path, &gltf.document, &transforms, &buffers)?;
+        let declared = |per_primitive: fn(&gltf::Primitive) -> u64| {
+            placements
+                .iter()
+                .map(|(mesh, _)| mesh.primitives().map(|p| per_primitive(&p)).sum::<u64>())
+                .fold(0, u64::saturating_add)
+        };
+        (declared(declared_triangles), declared(declared_vertices))
     };
-    let count = declared(declared_triangles);
     if count > options.max_triangles {
         return Err(LoadError::TooManyTriangles {
             path: path.to_path_buf(),
@@ -187,10 +190,11 @@ fn load_into(
             max: options.max_triangles,
         });
     }
-    let vertices = declared(declared_vertices);
     if let Some(limit) = &options.memory {
         limit.check(path, count, vertices, 0)?;
     }
+    let document = draco::decompress(path, &json, gltf.document, &mut buffers, &options.attribute)?;
+    let (placements, cameras) = placements(path, &document, &transforms, &buffers)?;
 
     // Step 3 - read each placed primitive into world space.
     let mut reader = Reader {
