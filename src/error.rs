@@ -166,7 +166,7 @@ pub enum LoadError {
         reason: &'static str,
     },
     #[error(
-        "{path}: image {image}: unsupported image type {found} (PNG, JPEG and WebP are supported)"
+        "{path}: image {image}: unsupported image type {found} (PNG, JPEG, WebP and KTX2 / Basis Universal are supported)"
     )]
     ImageType {
         path: PathBuf,
@@ -245,9 +245,6 @@ fn extension_hint(name: &str) -> &'static str {
     match name {
         "EXT_texture_avif" => {
             " (no AVIF decoder builds here: convert the textures to PNG, JPEG or WebP first, e.g. `gltf-transform png IN OUT`)"
-        }
-        "KHR_texture_basisu" => {
-            " (KTX2 / Basis Universal textures: convert them to PNG, JPEG or WebP first, e.g. `gltf-transform png IN OUT`)"
         }
         _ => "",
     }

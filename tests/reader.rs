@@ -1111,3 +1111,60 @@ fn draco_counts_meet_the_limits_before_decoding() {
     assert_eq!(error.kind(), ErrorKind::Caller, "{error}");
     assert!(error.to_string().contains("2 triangles"), "{error}");
 }
+
+/// KHR_texture_basisu: the checker as UASTC (Zstandard) and ETC1S KTX2 files (Basis Universal
+/// 1.16.3's encoder), the texture's only image, decodes to the checker's pixels within the
+/// codecs' loss; a truncated KTX2 is an error naming the image.
+#[test]
+fn a_basisu_only_texture_decodes_to_its_pixels() {
+    let plain = read("data/quad_external.gltf");
+    let (dir, mut json) = quad_variant("basisu");
+    for name in ["checker_uastc.ktx2", "checker_etc1s.ktx2"] {
+        std::fs::copy(data(&format!("data/{name}")), dir.join(name)).unwrap();
+    }
+    let bytes = std::fs::read(dir.join("checker_uastc.ktx2")).unwrap();
+    std::fs::write(dir.join("cut.ktx2"), &bytes[..bytes.len() / 2]).unwrap();
+    json["textures"][0] =
+        serde_json::json!({"sampler": 0, "extensions": {"KHR_texture_basisu": {"source": 0}}});
+    json["extensionsUsed"] = serde_json::json!(["KHR_texture_basisu"]);
+    json["extensionsRequired"] = serde_json::json!(["KHR_texture_basisu"]);
+    let path = dir.join("quad_basisu.gltf");
+    let mut results = Vec::new();
+    for name in ["checker_uastc.ktx2", "checker_etc1s.ktx2", "cut.ktx2"] {
+        json["images"] = serde_json::json!([{"uri": name, "mimeType": "image/ktx2"}]);
+        std::fs::write(&path, serde_json::to_vec(&json).unwrap()).unwrap();
+        results.push(load(&path, &LoadOptions::default()));
+    }
+    std::fs::remove_dir_all(&dir).ok();
+    let expected = &plain.textures[0].image;
+    let mean = |image: &image::RgbaImage| -> [f64; 4] {
+        let n = (image.width() * image.height()) as f64;
+        [0, 1, 2, 3].map(|c| image.pixels().map(|p| p[c] as f64).sum::<f64>() / n)
+    };
+    for (k, scene) in results.drain(..2).enumerate() {
+        let scene = scene.unwrap();
+        assert!(scene.warnings.ignored_extensions.is_empty());
+        let image = &scene.textures[0].image;
+        assert_eq!(image.dimensions(), expected.dimensions());
+        if k == 0 {
+            // UASTC: each texel within 4 levels.
+            for (a, b) in image.pixels().zip(expected.pixels()) {
+                let worst = (0..4).map(|c| a[c].abs_diff(b[c])).max().unwrap();
+                assert!(worst <= 4, "UASTC: {a:?} against {b:?}");
+            }
+        } else {
+            // ETC1S: one colour line per 4 × 4 block, so a checker of four hues keeps only
+            // its mean.
+            let (a, b) = (mean(image), mean(expected));
+            assert!(
+                (0..4).all(|c| (a[c] - b[c]).abs() < 16.0),
+                "ETC1S: {a:?} against {b:?}"
+            );
+        }
+    }
+    let error = results.pop().unwrap().unwrap_err().to_string();
+    assert!(
+        error.contains("image 0: cannot decode") && error.contains("KTX2"),
+        "{error}"
+    );
+}

@@ -26,6 +26,7 @@
 mod accessor;
 mod draco;
 mod hierarchy;
+mod ktx2;
 mod meshopt;
 mod pose;
 pub mod read;

@@ -3,13 +3,13 @@
 
 use std::path::Path;
 
-use super::{uri, Texture, Wrap};
+use super::{ktx2, uri, Texture, Wrap};
 use crate::error::LoadError;
 
 /// A texture's image, still encoded, with what its [`Texture`] needs beside the pixels.
 pub(super) struct EncodedTexture<'a> {
     bytes: std::borrow::Cow<'a, [u8]>,
-    format: image::ImageFormat,
+    format: Format,
     /// The glTF image index (for messages).
     image: usize,
     texture: usize,
@@ -17,9 +17,24 @@ pub(super) struct EncodedTexture<'a> {
     wrap_t: Wrap,
 }
 
+/// How an image is decoded: by the `image` crate, or KHR_texture_basisu's KTX2 transcoder.
+#[derive(Clone, Copy, Debug)]
+enum Format {
+    Image(image::ImageFormat),
+    Ktx2,
+}
+
+/// A KTX2 problem as the `image` crate's decoding error, so that it reads like any other.
+fn ktx2_error(message: String) -> image::ImageError {
+    image::ImageError::Decoding(image::error::DecodingError::new(
+        image::error::ImageFormatHint::Name("KTX2".into()),
+        message,
+    ))
+}
+
 impl EncodedTexture<'_> {
-    fn reader(&self) -> image::ImageReader<std::io::Cursor<&[u8]>> {
-        image::ImageReader::with_format(std::io::Cursor::new(&self.bytes[..]), self.format)
+    fn reader(&self, format: image::ImageFormat) -> image::ImageReader<std::io::Cursor<&[u8]>> {
+        image::ImageReader::with_format(std::io::Cursor::new(&self.bytes[..]), format)
     }
 
     fn error(&self, path: &Path, source: image::ImageError) -> LoadError {
@@ -32,10 +47,11 @@ impl EncodedTexture<'_> {
 
     /// Its pixel count, from the header alone.
     pub(super) fn pixels(&self, path: &Path) -> Result<u64, LoadError> {
-        let (w, h) = self
-            .reader()
-            .into_dimensions()
-            .map_err(|e| self.error(path, e))?;
+        let (w, h) = match self.format {
+            Format::Image(format) => self.reader(format).into_dimensions(),
+            Format::Ktx2 => ktx2::dimensions(&self.bytes).map_err(ktx2_error),
+        }
+        .map_err(|e| self.error(path, e))?;
         Ok(w as u64 * h as u64)
     }
 
@@ -43,14 +59,24 @@ impl EncodedTexture<'_> {
     /// crate's own default cap (512 MiB per image, which would call a large texture
     /// undecodable) is lifted.
     pub(super) fn decode(&self, path: &Path, checked: bool) -> Result<Texture, LoadError> {
-        let mut reader = self.reader();
-        if checked {
-            reader.no_limits();
+        let image = match self.format {
+            Format::Image(format) => {
+                let mut reader = self.reader(format);
+                if checked {
+                    reader.no_limits();
+                }
+                reader.decode().map(|d| d.to_rgba8())
+            }
+            // The transcoder is young: a panic on a corrupt payload the checks did not foresee
+            // becomes this image's error, not the bake's end.
+            Format::Ktx2 => std::panic::catch_unwind(|| ktx2::decode(&self.bytes))
+                .unwrap_or_else(|_| Err("the KTX2 transcoder failed on this payload".into()))
+                .map_err(ktx2_error),
         }
-        let decoded = reader.decode().map_err(|e| self.error(path, e))?;
+        .map_err(|e| self.error(path, e))?;
         Ok(Texture {
             source_index: self.texture,
-            image: decoded.to_rgba8(),
+            image,
             wrap_s: self.wrap_s,
             wrap_t: self.wrap_t,
         })
@@ -61,7 +87,7 @@ impl EncodedTexture<'_> {
 /// them, with whether it can decode them.
 const IMAGE_EXTENSIONS: &[(&str, bool)] = &[
     ("EXT_texture_webp", true),
-    ("KHR_texture_basisu", false),
+    ("KHR_texture_basisu", true),
     ("EXT_texture_avif", false),
 ];
 
@@ -90,6 +116,11 @@ fn image_of<'a>(
             });
     }
     if let Some(image) = texture.source() {
+        return Ok(image);
+    }
+    // KTX2 only without a fallback: a PNG or JPEG beside it is the less lossy copy.
+    let basisu = extension("KHR_texture_basisu").and_then(|w| w.get("source")?.as_u64());
+    if let Some(image) = basisu.and_then(|i| document.images().nth(i as usize)) {
         return Ok(image);
     }
     let undecodable = IMAGE_EXTENSIONS
@@ -163,16 +194,18 @@ pub(super) fn encoded_texture<'a>(
     };
     // The bytes decide the format; a declared type only matters when it names neither.
     let format = match image::guess_format(&bytes) {
+        _ if bytes.starts_with(&ktx2::MAGIC) => Format::Ktx2,
         Ok(f @ (image::ImageFormat::Png | image::ImageFormat::Jpeg | image::ImageFormat::WebP)) => {
-            f
+            Format::Image(f)
         }
         Ok(other) => return Err(type_error(format!("{other:?}"))),
-        // Declared PNG or JPEG but not recognised as either: broken data (decoding says
-        // why), not an unsupported type.
+        // Declared PNG, JPEG, WebP or KTX2 but not recognised as any: broken data (decoding
+        // says why), not an unsupported type.
         Err(_) => match declared.as_deref() {
-            Some("image/png") => image::ImageFormat::Png,
-            Some("image/jpeg") => image::ImageFormat::Jpeg,
-            Some("image/webp") => image::ImageFormat::WebP,
+            Some("image/png") => Format::Image(image::ImageFormat::Png),
+            Some("image/jpeg") => Format::Image(image::ImageFormat::Jpeg),
+            Some("image/webp") => Format::Image(image::ImageFormat::WebP),
+            Some("image/ktx2") => Format::Ktx2,
             _ => {
                 return Err(type_error(
                     declared.unwrap_or_else(|| "unknown".to_string()),
