@@ -219,6 +219,24 @@ fn read_accessor<T: gltf::accessor::Item>(
     Ok(values)
 }
 
+/// The count problem, unless a primitive's attribute has one element per vertex.
+pub(super) fn check_count(
+    accessor: &gltf::Accessor,
+    semantic: &str,
+    expected: usize,
+    found: usize,
+) -> Result<(), PrimitiveProblem> {
+    if found == expected {
+        return Ok(());
+    }
+    Err(PrimitiveProblem::AttributeCount {
+        accessor: accessor.index(),
+        semantic: semantic.to_string(),
+        expected,
+        found,
+    })
+}
+
 /// A FLOAT MAT4 accessor (inverse bind matrices), column-major as glTF stores it.
 pub(super) fn read_matrices(
     accessor: &gltf::Accessor,

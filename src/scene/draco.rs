@@ -23,15 +23,16 @@ use crate::error::{LoadError, MeshName, PrimitiveProblem};
 pub(super) const EXTENSION: &str = "KHR_draco_mesh_compression";
 
 /// Decodes every Draco-compressed primitive's stream and returns the document with those
-/// primitives' accessors pointing at the decoded data, appended to `buffers` as one buffer.
+/// primitives' accessors pointing at the decoded data, appended to `buffers` as one buffer;
+/// `None` when no primitive is compressed (the document stands as it is).
 /// Only the attributes a bake reads are written: POSITION, NORMAL, TEXCOORD_n and `attribute`.
 pub(super) fn decompress(
     path: &Path,
     raw: &Value,
-    document: gltf::Document,
+    document: &gltf::Document,
     buffers: &mut Vec<Vec<u8>>,
     attribute: &str,
-) -> Result<gltf::Document, LoadError> {
+) -> Result<Option<gltf::Document>, LoadError> {
     let meshes = raw.get("meshes").and_then(Value::as_array);
     let compressed = meshes
         .into_iter()
@@ -123,7 +124,7 @@ pub(super) fn decompress(
         .map_err(|reason| draco(format!("indices: {reason}")))?;
     }
     let Some(mut root) = root else {
-        return Ok(document);
+        return Ok(None);
     };
     root.buffers.push(json::Buffer {
         byte_length: data.len().into(),
@@ -137,7 +138,7 @@ pub(super) fn decompress(
         view.buffer = Index::new(buffer as u32);
     }
     buffers.push(data);
-    Ok(gltf::Document::from_json_without_validation(root))
+    Ok(Some(gltf::Document::from_json_without_validation(root)))
 }
 
 /// Writes one decoded attribute into `data` in the accessor's component type, and points the

@@ -6,7 +6,7 @@
 
 use glam::{DMat3, DMat4, DVec3, Vec3};
 
-use super::accessor::{read_floats, Allowed};
+use super::accessor::{check_count, read_floats, Allowed};
 use crate::error::PrimitiveProblem;
 
 /// How one placement of a mesh is posed.
@@ -46,14 +46,7 @@ pub(super) fn read_targets(
         accessor
             .map(|a| {
                 let values = read_floats::<3>(&a, buffers, semantic, allowed)?;
-                if values.len() != count {
-                    return Err(PrimitiveProblem::AttributeCount {
-                        accessor: a.index(),
-                        semantic: semantic.to_string(),
-                        expected: count,
-                        found: values.len(),
-                    });
-                }
+                check_count(&a, semantic, count, values.len())?;
                 Ok(values.into_iter().map(Vec3::from).collect())
             })
             .transpose()
@@ -97,18 +90,8 @@ pub(super) fn read_influences(
             &format!("WEIGHTS_{set}"),
             Allowed::UnsignedNormalized,
         )?;
-        for (accessor, found, semantic) in
-            [(&joints, j.len(), "JOINTS"), (&weights, w.len(), "WEIGHTS")]
-        {
-            if found != count {
-                return Err(PrimitiveProblem::AttributeCount {
-                    accessor: accessor.index(),
-                    semantic: format!("{semantic}_{set}"),
-                    expected: count,
-                    found,
-                });
-            }
-        }
+        check_count(&joints, &format!("JOINTS_{set}"), count, j.len())?;
+        check_count(&weights, &format!("WEIGHTS_{set}"), count, w.len())?;
         sets.push(Influences {
             joints: j,
             weights: w,
@@ -190,11 +173,7 @@ pub(super) fn pose(
             .collect::<Result<_, PrimitiveProblem>>()?,
         _ => Vec::new(),
     };
-    let Posed {
-        positions,
-        normals,
-        mirrored,
-    } = if matrices.is_empty() {
+    Ok(if matrices.is_empty() {
         let placement = rigid(pose.world);
         Posed {
             positions: p.iter().map(|p| pose.world.transform_point3(*p)).collect(),
@@ -222,10 +201,5 @@ pub(super) fn pose(
                 .map(|m| m.is_some_and(|(_, mirror)| mirror))
                 .collect(),
         }
-    };
-    Ok(Posed {
-        positions,
-        normals,
-        mirrored,
     })
 }

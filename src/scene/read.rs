@@ -12,7 +12,7 @@ use gltf::mesh::Mode;
 use rayon::prelude::*;
 
 use super::accessor::{
-    dimensions_name, layout_name, read_floats, read_indices, read_scalars, Allowed,
+    check_count, dimensions_name, layout_name, read_floats, read_indices, read_scalars, Allowed,
 };
 use super::hierarchy::{node_transforms, placements};
 use super::pose::{self, Influences, Pose, Target};
@@ -173,16 +173,14 @@ fn load_into(
     // Step 2 - flatten the node hierarchy into (mesh, pose) placements, and check the triangles
     // they make against the limits before any geometry is read or decompressed (the accessor
     // counts a Draco primitive declares are its decoded counts).
-    let (count, vertices) = {
-        let (placements, _) = placements(path, &gltf.document, &transforms, &buffers)?;
-        let declared = |per_primitive: fn(&gltf::Primitive) -> u64| {
-            placements
-                .iter()
-                .map(|(mesh, _)| mesh.primitives().map(|p| per_primitive(&p)).sum::<u64>())
-                .fold(0, u64::saturating_add)
-        };
-        (declared(declared_triangles), declared(declared_vertices))
+    let (placed, cameras) = placements(path, &gltf.document, &transforms, &buffers)?;
+    let declared = |per_primitive: fn(&gltf::Primitive) -> u64| {
+        placed
+            .iter()
+            .map(|(mesh, _)| mesh.primitives().map(|p| per_primitive(&p)).sum::<u64>())
+            .fold(0, u64::saturating_add)
     };
+    let count = declared(declared_triangles);
     if count > options.max_triangles {
         return Err(LoadError::TooManyTriangles {
             path: path.to_path_buf(),
@@ -190,11 +188,24 @@ fn load_into(
             max: options.max_triangles,
         });
     }
+    let vertices = declared(declared_vertices);
     if let Some(limit) = &options.memory {
         limit.check(path, count, vertices, 0)?;
     }
-    let document = draco::decompress(path, &json, gltf.document, &mut buffers, &options.attribute)?;
-    let (placements, cameras) = placements(path, &document, &transforms, &buffers)?;
+    let decoded = draco::decompress(
+        path,
+        &json,
+        &gltf.document,
+        &mut buffers,
+        &options.attribute,
+    )?;
+    let document = decoded.as_ref().unwrap_or(&gltf.document);
+    // Placed again only where Draco rewrote the document.
+    let (placements, cameras) = match &decoded {
+        Some(decoded) => placements(path, decoded, &transforms, &buffers)?,
+        None => (placed, cameras),
+    };
+    let generator = document.as_json().asset.generator.as_deref().unwrap_or("");
 
     // Step 3 - read each placed primitive into world space.
     let mut reader = Reader {
@@ -208,8 +219,7 @@ fn load_into(
         texture_sources: Vec::new(),
         illuminance_types: Vec::new(),
         warnings: Warnings::default(),
-        gltfpack: (document.as_json().asset.generator.as_deref())
-            .is_some_and(|g| g.starts_with("gltfpack")),
+        gltfpack: generator.starts_with("gltfpack"),
     };
     // Morph targets and skin weights are read only for meshes some placement deforms.
     let mut deformed: HashMap<usize, Deformed> = HashMap::new();
@@ -237,7 +247,7 @@ fn load_into(
     let encoded = reader
         .texture_sources
         .iter()
-        .map(|texture| encoded_texture(path, &document, &buffers, texture.texture))
+        .map(|texture| encoded_texture(path, document, &buffers, texture.texture))
         .collect::<Result<Vec<_>, _>>()?;
     let pixels = encoded
         .iter()
@@ -272,7 +282,6 @@ fn load_into(
     let mut vertices = staging.vertices;
     sanitise_illuminance(&mut vertices.illuminance, &mut warnings);
     // Only where a pipeline tool wrote the file: plain files do not pay for the edge map.
-    let generator = document.as_json().asset.generator.as_deref().unwrap_or("");
     if generator.starts_with("glTF-Transform") || generator.starts_with("gltfpack") {
         let corners = staging.triangles.iter().map(|t| t.vertices);
         warnings.simplified_after_lighting =
@@ -453,19 +462,6 @@ fn raw_json(path: &Path, bytes: &[u8]) -> Result<serde_json::Value, LoadError> {
     serde_json::from_slice(&json_bytes).map_err(|e| parse_error(gltf::Error::Deserialize(e)))
 }
 
-/// Extensions a file may require: they change nothing lumatlas reads (an unlit material's base
-/// colour is still its base colour).
-const SUPPORTED_REQUIRED: &[&str] = &[
-    "EXT_meshopt_compression",
-    "EXT_texture_webp",
-    "KHR_draco_mesh_compression",
-    "KHR_materials_unlit",
-    "KHR_texture_basisu",
-    "KHR_mesh_quantization",
-    "KHR_texture_transform",
-    "EXT_mesh_gpu_instancing",
-];
-
 /// Extensions the reader implements: used, they change nothing of what is baked, so they are
 /// not reported as ignored.
 const UNDERSTOOD: &[&str] = &[
@@ -477,6 +473,13 @@ const UNDERSTOOD: &[&str] = &[
     "KHR_texture_basisu",
     "KHR_texture_transform",
 ];
+
+/// Whether a file may require the extension: one the reader implements, or
+/// KHR_materials_unlit, which changes nothing lumatlas reads (an unlit material's base colour
+/// is still its base colour; it is named as ignored).
+fn supported_required(name: &str) -> bool {
+    UNDERSTOOD.contains(&name) || name == "KHR_materials_unlit"
+}
 
 /// The texture coordinate set a base colour texture reads: KHR_texture_transform's `texCoord`
 /// overrides the texture info's own.
@@ -504,7 +507,7 @@ fn transformed(t: &gltf::texture::TextureTransform, uv: Vec2) -> Vec2 {
 fn check_required_extensions(path: &Path, json: &serde_json::Value) -> Result<(), LoadError> {
     let required = json.get("extensionsRequired").and_then(|r| r.as_array());
     for name in required.into_iter().flatten().filter_map(|n| n.as_str()) {
-        if !SUPPORTED_REQUIRED.contains(&name) {
+        if !supported_required(name) {
             return Err(LoadError::RequiredExtension {
                 path: path.to_path_buf(),
                 name: name.to_string(),
@@ -755,16 +758,7 @@ impl Reader<'_> {
             false => illuminance,
         };
         let check_count = |accessor: &gltf::Accessor, semantic: &str, found: usize| {
-            if found == count {
-                Ok(())
-            } else {
-                Err(PrimitiveProblem::AttributeCount {
-                    accessor: accessor.index(),
-                    semantic: semantic.to_string(),
-                    expected: count,
-                    found,
-                })
-            }
+            check_count(accessor, semantic, count, found)
         };
         if let (Some(values), Some(accessor)) = (&illuminance, &illuminance_accessor) {
             check_count(accessor, &self.options.attribute, values.len())?;
