@@ -14,6 +14,21 @@ apt_install() {
   fi
 }
 
+# node_install WHO: Node.js and npm, from Debian's packages when the machine lacks them (CI
+# runs as root); returns 2 saying what is needed when they cannot be had.
+node_install() {
+  local who="$1" tool
+  if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+    apt_install "$who" nodejs npm || true
+  fi
+  for tool in node npm; do
+    if ! command -v "$tool" >/dev/null 2>&1; then
+      echo "$who: '$tool' not found on PATH (Node.js >= 18 is required)" >&2
+      return 2
+    fi
+  done
+}
+
 # npm_install WHO PREFIX PACKAGE VERSION: exactly that version of the npm package into PREFIX
 # (its node_modules), unless it is there already; npm's log only on failure.
 npm_install() {

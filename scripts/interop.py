@@ -79,11 +79,6 @@ FLOOR_MARGIN_DB = 1.0
 # Bakes of the COLOR_0 variants: the illuminance carried as a vertex colour (what gltfpack keeps;
 # it drops custom attributes such as _ILLUMINANCE), 1.0 meaning {scale} lux. See to_color0().
 COLOR0_BAKE = ["--attribute", "COLOR_0", "--illuminance-scale", "{scale}"]
-# FLOAT COLOR_0 (0-1 as glTF requires, see to_color0_float): lumatlas reads FLOAT as lux as it
-# is, --illuminance-scale applying to normalized integers only, so this bakes it at scale 1 and
-# the reference's white point divided by the scale: the same display under the linear tone map
-# (a bake's own --white replaces PINNED).
-COLOR0_FLOAT_BAKE = ["--attribute", "COLOR_0", "--white", "{white_over_scale}"]
 
 
 def variants():
@@ -133,7 +128,7 @@ def variants():
         # that COLOR_0 put back as normalized 255s).
         V("color0-gltfpack", "cornell", [PY(to_color0), PACK()], LOSSY(41.0), bake=COLOR0_BAKE,
           proof=uses("KHR_texture_transform")),
-        V("color0-float", "cornell", [PY(to_color0_float)], LOSSLESS, bake=COLOR0_FLOAT_BAKE),
+        V("color0-float", "cornell", [PY(to_color0_float)], LOSSLESS, bake=COLOR0_BAKE),
         # --- posed geometry (our edits): morph targets and a skin whose displayed shape is the
         # input's, so lossless; their controls show the shape before the pose -------------------
         V("morph", "cornell", [PY(morphed(weights=True))], LOSSLESS, proof=("morph targets", has_targets)),
@@ -427,12 +422,11 @@ def color0_scale(doc, binary, white):
     return scale
 
 
-def to_color0(src, dst, context):
-    """_ILLUMINANCE as COLOR_0, linear as glTF defines vertex colours: E / scale clipped to
-    [0, 1] in normalized UNSIGNED_SHORT VEC3 (lumatlas applies --illuminance-scale to normalized
-    integers only; 16 bits step 0.035 lux on the Cornell box: a lossless control for the 8-bit
-    variants), scale from color0_scale() and the reference bake's white point, so the clipping
-    shows nowhere. Baked with COLOR0_BAKE; sets context["color0_scale"]."""
+def illuminance_as_color0(src, dst, context, accessor):
+    """_ILLUMINANCE replaced by COLOR_0: E / scale clipped to [0, 1] (glTF's range for vertex
+    colours), scale from color0_scale() and the reference bake's white point, so the clipping
+    shows nowhere; accessor(doc, binary, values) adds the colours' accessor and returns its index.
+    Baked with COLOR0_BAKE; sets context["color0_scale"]."""
     doc, binary = read_glb(src)
     scale = context["color0_scale"] = color0_scale(doc, binary, context["white"])
     for mesh in doc["meshes"]:
@@ -443,33 +437,30 @@ def to_color0(src, dst, context):
             e = read_accessor(doc, binary, attributes.pop("_ILLUMINANCE")).astype(np.float64)
             if e.shape[1] == 1:
                 e = np.repeat(e, 3, axis=1)
-            c = np.zeros((len(e), 4), dtype="<u2")  # VEC3 in 8-byte strides: glTF aligns elements to 4 bytes
-            c[:, :3] = np.round(np.clip(e[:, :3] / scale, 0, 1) * 65535)
-            view = add_view(doc, binary, c.tobytes(), 34962)
-            doc["bufferViews"][view]["byteStride"] = 8
-            doc["accessors"].append(
-                {"bufferView": view, "componentType": 5123, "normalized": True, "count": len(c), "type": "VEC3"}
-            )
-            attributes["COLOR_0"] = len(doc["accessors"]) - 1
+            attributes["COLOR_0"] = accessor(doc, binary, np.clip(e[:, :3] / scale, 0, 1))
     write_glb(dst, doc, binary)
+
+
+def to_color0(src, dst, context):
+    """COLOR_0 in normalized UNSIGNED_SHORT VEC3 (16 bits step 0.035 lux on the Cornell box: a
+    lossless control for the 8-bit variants); see illuminance_as_color0."""
+    def unsigned_short(doc, binary, values):
+        c = np.zeros((len(values), 4), dtype="<u2")  # VEC3 in 8-byte strides: glTF aligns elements to 4 bytes
+        c[:, :3] = np.round(values * 65535)
+        view = add_view(doc, binary, c.tobytes(), 34962)
+        doc["bufferViews"][view]["byteStride"] = 8
+        doc["accessors"].append(
+            {"bufferView": view, "componentType": 5123, "normalized": True, "count": len(c), "type": "VEC3"}
+        )
+        return len(doc["accessors"]) - 1
+    illuminance_as_color0(src, dst, context, unsigned_short)
 
 
 def to_color0_float(src, dst, context):
-    """_ILLUMINANCE as FLOAT VEC3 COLOR_0: E / scale clipped to [0, 1] as to_color0 writes it (glTF
-    requires FLOAT colours within 0..1), scale from color0_scale(); sets context["color0_scale"].
-    Baked with COLOR0_FLOAT_BAKE."""
-    doc, binary = read_glb(src)
-    scale = context["color0_scale"] = color0_scale(doc, binary, context["white"])
-    for mesh in doc["meshes"]:
-        for prim in mesh["primitives"]:
-            attributes = prim["attributes"]
-            if "_ILLUMINANCE" not in attributes:
-                continue
-            e = read_accessor(doc, binary, attributes.pop("_ILLUMINANCE")).astype(np.float64)
-            if e.shape[1] == 1:
-                e = np.repeat(e, 3, axis=1)
-            attributes["COLOR_0"] = add_float_accessor(doc, binary, np.clip(e[:, :3] / scale, 0, 1), "VEC3")
-    write_glb(dst, doc, binary)
+    """COLOR_0 in FLOAT VEC3 (glTF bounds FLOAT colours to 0..1 too, so --illuminance-scale
+    applies as to the normalized ones); see illuminance_as_color0."""
+    illuminance_as_color0(
+        src, dst, context, lambda doc, binary, values: add_float_accessor(doc, binary, values, "VEC3"))
 
 
 def displacement(p, n):
@@ -926,9 +917,7 @@ class Runner:
                     return result
             current = out
         scale = ref.get("color0_scale", 1.0)
-        extra = [a.format(scale=f"{scale:.9g}", white=f"{ref['white']:.9g}",
-                          white_over_scale=f"{ref['white'] / scale:.9g}")
-                 for a in ([] if "--white" in v.bake else PINNED) + v.bake]
+        extra = [a.format(scale=f"{scale:.9g}", white=f"{ref['white']:.9g}") for a in PINNED + v.bake]
         rc, err, outdir = self.bake(current, extra, tag)
         result.update(rc=rc, err=err, size=os.path.getsize(current))
         if v.proof is not None:

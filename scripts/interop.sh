@@ -30,15 +30,7 @@ if [ ! -x "$LUMATLAS" ]; then
 fi
 
 . "$ROOT/scripts/install.sh"
-if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
-  apt_install interop nodejs npm || true
-fi
-for tool in node npm; do
-  if ! command -v "$tool" >/dev/null 2>&1; then
-    echo "interop: '$tool' not found on PATH (Node.js >= 18 is required)" >&2
-    exit 2
-  fi
-done
+node_install interop || exit 2
 npm_install interop "$PREFIX" @gltf-transform/cli "$GLTF_TRANSFORM_VERSION" || exit 2
 npm_install interop "$PREFIX" gltfpack "$GLTFPACK_VERSION" || exit 2
 

@@ -15,16 +15,7 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 PREFIX="$ROOT/.tools/node"
 
 . "$ROOT/scripts/install.sh"
-# Node.js comes from Debian's packages when the machine lacks it (CI runs as root).
-if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
-  apt_install validate_gltf nodejs npm || true
-fi
-for tool in node npm; do
-  if ! command -v "$tool" >/dev/null 2>&1; then
-    echo "validate_gltf: '$tool' not found on PATH (Node.js >= 18 is required)" >&2
-    exit 2
-  fi
-done
+node_install validate_gltf || exit 2
 npm_install validate_gltf "$PREFIX" gltf-validator "$GLTF_VALIDATOR_VERSION" || exit 2
 
 GLTF_VALIDATOR_PREFIX="$PREFIX" exec node "$ROOT/scripts/validate_gltf.mjs" "$@"
