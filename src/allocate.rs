@@ -23,6 +23,7 @@ use glam::DVec2;
 use crate::compress::{ErrorCurves, MAX_REFINEMENTS};
 use crate::frame::TexelFrame;
 use crate::layout::ChartSize;
+use crate::metrics::{ChartError, MIN_POINTS_PER_RANKED_CHART};
 use crate::search::{self, Split};
 
 /// Sizes offered per halving along an axis: 2 offers sides in steps of √2.
@@ -450,4 +451,102 @@ mod tests {
             last_error = error;
         }
     }
+
+    #[test]
+    fn the_closed_loop_takes_the_charts_measured_far_over_their_prediction() {
+        let e = |mse: f64, points: usize| ChartError {
+            mse,
+            points,
+            max: 3.0,
+            mse_on_chart: mse,
+        };
+        let predicted = [0.1, 0.1, 0.1, 0.0, 0.1];
+        let measured = [
+            e(0.5, 100),
+            // Under 2 × 0.1 + 0.25.
+            e(0.44, 100),
+            // Too few points to tell.
+            e(5.0, 19),
+            // Judged exact, and more than 8-bit rounding off.
+            e(0.26, 100),
+            // Off only where its points matched another chart: no texel changes that.
+            ChartError {
+                mse: 9.0,
+                points: 100,
+                max: 9.0,
+                mse_on_chart: 0.3,
+            },
+        ];
+        let under = underpredicted(&predicted, &measured);
+        let charts: Vec<u32> = under.iter().map(|u| u.chart).collect();
+        assert_eq!(charts, [0, 3]);
+        assert_eq!(under[0].measured, 0.5);
+    }
+
+    #[test]
+    fn corrected_curves_predict_what_was_measured_and_keep_their_shape() {
+        let c = curves(64, &[0.01, 0.04, 0.16], &[0.3, 0.6, 1.2]);
+        let (kx, ky) = (1.0, 0.5);
+        let p = c.mse(kx, ky);
+        let fixed = c.corrected(p, 10.0 * p, 5.0);
+        assert!((fixed.mse(kx, ky) - 10.0 * p).abs() < 1e-9 * p);
+        let ratio = |c: &ErrorCurves| c.mse(-1.0, -1.0) / c.mse(0.0, 0.0);
+        assert!((ratio(&fixed) - ratio(&c)).abs() < 1e-9);
+        assert!(fixed.max_error(kx, ky) > c.max_error(kx, ky));
+
+        // Curves that saw nothing start from the measured error, and the allocation, which
+        // kept the chart at its stage-2 size, now refines it.
+        let exact = curves(64, &[0.0; 6], &[0.0; 6]);
+        let fixed = exact.corrected(0.0, 0.6, 8.0);
+        assert!((fixed.mse(0.0, 0.0) - 0.6).abs() < 1e-9);
+        assert!(fixed.mse(-1.0, -1.0) < 0.6);
+        let before = allocate(&[candidate(&exact, 0.01)], &budget(1_000_000));
+        let after = allocate(&[candidate(&fixed, 0.01)], &budget(1_000_000));
+        assert!(before.levels[0].kx >= 0.0, "{:?}", before.levels[0]);
+        assert!(
+            after.levels[0].kx < 0.0 && after.levels[0].ky < 0.0,
+            "{:?}",
+            after.levels[0]
+        );
+    }
+}
+
+/// The closed loop re-allocates a chart whose measured error is over this many times its
+/// curves' prediction (plus [`CLOSED_LOOP_ROUNDING`]).
+pub const CLOSED_LOOP_FACTOR: f64 = 2.0;
+
+/// What 8-bit rounding alone may add to a chart's measured mean squared error, levels²: a
+/// constant chart half a level off on every channel (its curves predict 0; the classroom's
+/// unlit charts measure up to 0.15).
+pub const CLOSED_LOOP_ROUNDING: f64 = 0.25;
+
+/// A chart the closed loop re-allocates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Underpredicted {
+    pub chart: u32,
+    /// Mean squared error its curves predicted at the size chosen, levels².
+    pub predicted: f64,
+    /// What the bake measured on its own input (points matched off the chart left out: no
+    /// texel changes them), levels².
+    pub measured: f64,
+    /// The largest error measured, levels.
+    pub max: f32,
+}
+
+/// The charts whose measured error exceeds [`CLOSED_LOOP_FACTOR`] × their prediction +
+/// [`CLOSED_LOOP_ROUNDING`], among those with enough points to tell (the ranking's minimum):
+/// `predicted` and `measured` per chart, in chart order.
+pub fn underpredicted(predicted: &[f64], measured: &[ChartError]) -> Vec<Underpredicted> {
+    (predicted.iter().zip(measured).enumerate())
+        .filter(|(_, (&p, m))| {
+            m.points >= MIN_POINTS_PER_RANKED_CHART
+                && m.mse_on_chart > CLOSED_LOOP_FACTOR * p + CLOSED_LOOP_ROUNDING
+        })
+        .map(|(c, (&p, m))| Underpredicted {
+            chart: c as u32,
+            predicted: p,
+            measured: m.mse_on_chart,
+            max: m.max,
+        })
+        .collect()
 }

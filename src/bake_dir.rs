@@ -69,10 +69,14 @@ pub fn bake_to_dir(
     let hdr = settings.output.hdr;
     let png_compression = settings.output.png_compression;
     let html = !settings.output.no_html;
-    // report.html's thumbnails, made while each atlas is in memory (512² RGB each).
+    // report.html's thumbnails, made while each atlas is in memory (512² RGB each), by atlas:
+    // the closed loop may bake the atlases again, and then they replace the earlier ones.
     let mut thumbnails = Vec::new();
+    let mut written = 0;
     let mut sink = |id: AtlasId, atlas: &BakedAtlas| -> Result<(), BakeError> {
+        written = written.max(id.0 + 1);
         if html {
+            thumbnails.truncate(id.0 as usize);
             thumbnails.push(crate::write::html::thumbnail(atlas.display));
         }
         let png = output.join(atlas_file("atlas", id, "png"));
@@ -85,6 +89,7 @@ pub fn bake_to_dir(
         Ok(())
     };
     let baked = crate::bake(&scene, settings, observer, &mut sink)?;
+    remove_atlases(output, "atlas", baked.layout.atlases.len(), written)?;
     let atlases: Vec<String> = (0..baked.layout.atlases.len())
         .map(|i| atlas_file("atlas", AtlasId(i as u32), "png"))
         .collect();
@@ -222,6 +227,32 @@ fn atlas_file(prefix: &str, id: AtlasId, extension: &str) -> String {
     format!("{prefix}_{:02}.{extension}", id.0)
 }
 
+/// Removes the files of atlases `count..written`, which an earlier bake of the closed loop
+/// wrote and the last one did not (it packed into fewer atlases): PNG, EXR and RGBE twin.
+fn remove_atlases(
+    output: &Path,
+    prefix: &str,
+    count: usize,
+    written: u32,
+) -> Result<(), BakeDirError> {
+    for id in (count as u32..written).map(AtlasId) {
+        let mut names = vec![atlas_file(prefix, id, "png"), atlas_file(prefix, id, "exr")];
+        if prefix == "lightmap" {
+            names.push(rgbe_file(id));
+        }
+        for name in names {
+            let path = output.join(name);
+            match std::fs::remove_file(&path) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                    return Err(crate::outdir::OutdirError::Io { path, source: e }.into())
+                }
+                _ => {}
+            }
+        }
+    }
+    Ok(())
+}
+
 /// The shared-exponent twin of `lightmap_NN.png` (`--lightmap-encoding rgbe`).
 fn rgbe_file(id: AtlasId) -> String {
     format!("lightmap_{:02}_rgbe.png", id.0)
@@ -258,7 +289,9 @@ fn lightmap(
     let png_compression = settings.output.png_compression;
     let encoding = settings.output.lightmap_encoding;
     let hdr = settings.output.hdr;
+    let mut written = 0;
     let mut sink = |id: AtlasId, atlas: &BakedAtlas| -> Result<(), BakeError> {
+        written = written.max(id.0 + 1);
         let png = output.join(atlas_file("lightmap", id, "png"));
         let (image, white) = (atlas.image, atlas.tonemap.white);
         let lightmap = crate::raster::linear_rgb8(image, white);
@@ -279,6 +312,7 @@ fn lightmap(
     };
     observer.stage("lightmap: baking illuminance atlases");
     let baked = crate::bake(scene, &lm, observer, &mut sink)?;
+    remove_atlases(output, "lightmap", baked.layout.atlases.len(), written)?;
     let ids = (0..baked.layout.atlases.len()).map(|i| AtlasId(i as u32));
     let lightmaps: Vec<String> = ids
         .clone()
@@ -342,4 +376,36 @@ fn lightmap_intensity(scale: f32, main: &ToneMap) -> f32 {
         Quantity::Illuminance => main.white / std::f32::consts::PI,
     };
     scale / white_luminance
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn atlases_an_earlier_pass_wrote_past_the_last_count_are_removed() {
+        let dir = std::env::temp_dir().join(format!("lumatlas-remove-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let names = [
+            "atlas_00.png",
+            "atlas_01.png",
+            "atlas_02.png",
+            "atlas_02.exr",
+            "atlas_03.png",
+            "lightmap_02.png",
+            "lightmap_02_rgbe.png",
+        ];
+        for name in names {
+            std::fs::write(dir.join(name), b"").unwrap();
+        }
+        remove_atlases(&dir, "atlas", 2, 4).unwrap();
+        remove_atlases(&dir, "lightmap", 2, 3).unwrap();
+        let mut left: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        left.sort();
+        assert_eq!(left, ["atlas_00.png", "atlas_01.png"]);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

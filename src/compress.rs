@@ -281,6 +281,26 @@ impl ErrorCurves {
     pub fn max_error(&self, kx: f64, ky: f64) -> f64 {
         self.x.max_error_at(kx) + self.y.max_error_at(ky)
     }
+
+    /// The curves set to a measurement: at the size chosen they predicted `predicted` (mean
+    /// squared, levels²) where the bake measured `measured`, and at most `max` levels. Curves
+    /// that predicted some error are scaled (how the error falls with resolution is kept, its
+    /// level is the measured one; the bound by the square root); curves that judged the chart
+    /// exact start from the measured error as stage 2's own, half on each axis.
+    pub fn corrected(&self, predicted: f64, measured: f64, max: f32) -> ErrorCurves {
+        let mut out = self.clone();
+        for axis in [&mut out.x, &mut out.y] {
+            if predicted > 0.0 {
+                let (f, s) = (measured / predicted, (measured / predicted).sqrt() as f32);
+                axis.detail.iter_mut().for_each(|d| *d *= f);
+                axis.max.iter_mut().for_each(|m| *m *= s);
+                axis.own = axis.own.map(|(mse, m)| (mse * f, m * s));
+            } else {
+                axis.own = Some((0.5 * measured, 0.5 * max));
+            }
+        }
+        out
+    }
 }
 
 /// Stage 3 for the error-driven allocation: both axis curves of a chart texture, each axis

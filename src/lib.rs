@@ -74,6 +74,8 @@ pub struct Baked {
     pub sizes: Vec<layout::ChartSize>,
     /// How the error-driven allocation went (absent for the paper's rule).
     pub allocation: Option<AllocationReport>,
+    /// What the closed loop did (absent for the paper's rule).
+    pub closed_loop: Option<ClosedLoopReport>,
     /// Stages 4–5: where every chart went.
     pub layout: layout::Layout,
     /// The mesh the VRML and unlit glTF writers write (parts split by double-sidedness),
@@ -186,9 +188,204 @@ pub fn bake(
     record.peak("chart_textures_and_compress");
     let charts = measured.charts;
 
+    // Stages 4 and 5, closed by the meter.
+    let cx = Context {
+        scene,
+        settings,
+        tonemap: &tonemap,
+        observer,
+    };
+    let (pass, closed_loop) = closed_loop(
+        &cx,
+        (&charts, &measured.frames, measured.stage3),
+        sink,
+        &mut record,
+    )?;
+    observer.stage(&pass.error.line());
+
+    Ok(Baked {
+        charts,
+        tonemap,
+        resolutions: measured.frames,
+        caps: measured.caps,
+        sizes: pass.sizes,
+        allocation: pass.allocation,
+        closed_loop,
+        layout: pass.layout,
+        mesh: pass.mesh,
+        simplification: pass.simplification,
+        useful: pass.useful,
+        error: pass.error,
+        layout_padding: settings.atlas.padding,
+        timings_s: record.timings_s,
+        peak_rss_bytes: record.peak_rss_bytes,
+    })
+}
+
+/// What every stage after the tone map reads.
+struct Context<'a> {
+    scene: &'a Scene,
+    settings: &'a Settings,
+    tonemap: &'a tonemap::ToneMap,
+    observer: &'a dyn Observer,
+}
+
+/// Where the baked atlases go.
+type Sink<'a> = dyn FnMut(AtlasId, &BakedAtlas) -> Result<(), BakeError> + Send + 'a;
+
+/// Stages 4 and 5, closed by the meter: sizes, packing, the atlases baked and measured; then
+/// the charts whose measured error is far over what their curves predicted are re-allocated
+/// with the measured value and everything from stage 4 runs again, [`CLOSED_LOOP_ROUNDS`]
+/// times at most. Returns the pass written and what the loop did (with the error allocation).
+fn closed_loop(
+    cx: &Context,
+    (charts, frames, mut stage3): (&[charts::Chart], &[frame::TexelFrame], Vec<Stage3>),
+    sink: &mut Sink,
+    record: &mut report::Recorder,
+) -> Result<(Pass, Option<ClosedLoopReport>), BakeError> {
+    let mut pass = pack_and_bake(cx, (charts, frames, &stage3), sink, record)?;
+    let mut closed_loop = pass
+        .allocation
+        .as_ref()
+        .map(|_| ClosedLoopReport::first(&pass.error));
+    // The best measured bake so far but the last: its PSNR, its index, its stage-3 curves.
+    let mut best: Option<(f64, usize, Vec<Stage3>)> = None;
+    while let Some(report) = closed_loop.as_mut() {
+        if report.rounds >= CLOSED_LOOP_ROUNDS {
+            break;
+        }
+        let predicted = &pass
+            .allocation
+            .as_ref()
+            .expect("curves, so an allocation")
+            .predicted_mse;
+        let under = allocate::underpredicted(predicted, &pass.error.charts);
+        if under.is_empty() {
+            break;
+        }
+        let mut corrected = stage3.clone();
+        for u in &under {
+            if let Stage3::Curves(curves, _) = &mut corrected[u.chart as usize] {
+                *curves = curves.corrected(u.predicted, u.measured, u.max);
+            }
+        }
+        let binding = pass.allocation.as_ref().is_some_and(|a| a.lambda > 0.0);
+        if !worth_rebaking(charts, frames, (&stage3, &corrected), binding, cx.settings) {
+            break;
+        }
+        cx.observer.stage(&format!(
+            "closed loop: {} measured over {}× their prediction (+{} levels²), re-allocated",
+            count(under.len() as u64, "chart", "charts"),
+            allocate::CLOSED_LOOP_FACTOR,
+            allocate::CLOSED_LOOP_ROUNDING
+        ));
+        report.reallocate(&under);
+        if best
+            .as_ref()
+            .is_none_or(|(psnr, ..)| pass.error.psnr > *psnr)
+        {
+            let index = report.psnr_db.len() - 1;
+            best = Some((
+                pass.error.psnr,
+                index,
+                std::mem::replace(&mut stage3, corrected),
+            ));
+        } else {
+            stage3 = corrected;
+        }
+        pass = pack_and_bake(cx, (charts, frames, &stage3), sink, record)?;
+        report.measured(&pass.error);
+    }
+    // A re-allocation that measured worse than an earlier bake (the extra error was not the
+    // texels': the probes' sampling noise, or what no resolution shows) gives way to it: the
+    // earlier bake is baked again (the stages are deterministic) and written.
+    if let (Some(report), Some((psnr, index, earlier))) = (closed_loop.as_mut(), best) {
+        if psnr > pass.error.psnr {
+            pass = pack_and_bake(cx, (charts, frames, &earlier), sink, record)?;
+            report.kept = index;
+        }
+    }
+    if let Some(report) = &closed_loop {
+        if report.rounds > 0 {
+            cx.observer.stage(&report.line());
+        }
+    }
+    Ok((pass, closed_loop))
+}
+
+/// Re-allocations the closed loop runs at most.
+pub const CLOSED_LOOP_ROUNDS: u32 = 2;
+
+/// Where the budget binds, the closed loop bakes again only if the corrected curves predict
+/// the re-allocation to take at least this share off the scene's squared error (0.04 dB).
+pub const CLOSED_LOOP_MIN_GAIN: f64 = 0.01;
+
+/// Whether the allocation of the `corrected` curves is worth baking instead of that of
+/// `stage3`'s: it changes some size, and either the budget did not bind the bake measured
+/// (`binding` false, λ = 0: the charts re-allocated were judged good enough and are not, and
+/// the threshold rule owes them their texels), or the corrected curves predict it to take [`CLOSED_LOOP_MIN_GAIN`] of the error
+/// off (the gallery at 1 × 2048²: 2 charts re-allocated, 45.72 → 45.71 dB, and a third bake
+/// to write the first again).
+fn worth_rebaking(
+    charts: &[charts::Chart],
+    frames: &[frame::TexelFrame],
+    (stage3, corrected): (&[Stage3], &[Stage3]),
+    binding: bool,
+    settings: &Settings,
+) -> bool {
+    let budget = allocation_budget(settings);
+    let (sizes, report) = chart_sizes(charts, frames, corrected, &budget);
+    let (before, earlier) = chart_sizes(charts, frames, stage3, &budget);
+    let (Some(report), Some(earlier)) = (report, earlier) else {
+        return false;
+    };
+    if sizes == before {
+        return false;
+    }
+    if !binding {
+        return true;
+    }
+    // Both allocations' error under the corrected curves, m² · levels².
+    let error = |levels: &[[f64; 2]]| -> f64 {
+        (corrected.iter().zip(levels).zip(charts))
+            .map(|((s, &[kx, ky]), chart)| match s {
+                Stage3::Curves(curves, _) => chart.area * curves.mse(kx, ky),
+                Stage3::Paper(_) => 0.0,
+            })
+            .sum()
+    };
+    let (was, will) = (error(&earlier.levels), error(&report.levels));
+    was - will >= CLOSED_LOOP_MIN_GAIN * was
+}
+
+/// Stages 4 and 5 once: what one allocation bakes to.
+struct Pass {
+    sizes: Vec<layout::ChartSize>,
+    allocation: Option<AllocationReport>,
+    layout: layout::Layout,
+    mesh: output::OutputMesh,
+    simplification: SimplifyReport,
+    useful: Vec<f64>,
+    error: metrics::ErrorReport,
+}
+
+/// Stage 4 (sizes, grouping, packing) and stage 5 (every atlas baked, written to `sink` and
+/// measured) for the charts' stage-3 results.
+fn pack_and_bake(
+    cx: &Context,
+    (charts, frames, stage3): (&[charts::Chart], &[frame::TexelFrame], &[Stage3]),
+    sink: &mut Sink,
+    record: &mut report::Recorder,
+) -> Result<Pass, BakeError> {
+    let Context {
+        scene,
+        settings,
+        tonemap,
+        observer,
+    } = *cx;
     // Stage 4 - every chart's resolution, then grouping by bisection, fitting, packing.
     let (stage4, s) = record.stage("group_and_pack", || {
-        size_and_pack(scene, &charts, &measured.frames, &measured.stage3, settings)
+        size_and_pack(scene, charts, frames, stage3, settings)
     });
     let (sizes, allocation, layout) = stage4?;
     observer.stage(&format!(
@@ -203,7 +400,6 @@ pub fn bake(
             })
             .unwrap_or_default()
     ));
-
     // Stage 5 - bake each atlas from the source data, one at a time; the error's lookups follow
     // each atlas (their time is the error's, not the bake's).
     let what = settings.texture.quantity;
@@ -215,13 +411,13 @@ pub fn bake(
     let fit = |i: usize, progress: &(dyn Fn() + Sync)| {
         let fitted = raster::fit_atlas(
             scene,
-            &charts,
+            charts,
             &layout.atlases[i],
             padding,
             settings.texture.jitter,
             what,
             &mipmaps,
-            &tonemap,
+            tonemap,
             progress,
         );
         (i, fitted)
@@ -257,11 +453,11 @@ pub fn bake(
     let mut finish = |(i, fitted): (usize, raster::FittedAtlas)| {
         let image = raster::assemble(&layout.atlases[i], fitted);
         useful.push(image.useful());
-        let display = raster::display_rgb8(&image, &tonemap);
+        let display = raster::display_rgb8(&image, tonemap);
         let atlas = BakedAtlas {
             image: &image,
             display: &display,
-            tonemap: &tonemap,
+            tonemap,
         };
         sink(AtlasId(i as u32), &atlas)?;
         drop(image);
@@ -276,7 +472,7 @@ pub fn bake(
         let meshing = threads.spawn(|| {
             let start = Instant::now();
             let (mesh, full, simplification, meter, placing) =
-                output_mesh(scene, &charts, &layout, settings, &tonemap);
+                output_mesh(scene, charts, &layout, settings, tonemap);
             let s = (start.elapsed() - placing).as_secs_f64();
             record.time("output_mesh", s);
             *built.lock().expect("no panic holds the meter") = Some((meter, placing));
@@ -336,16 +532,16 @@ pub fn bake(
         "bake: {} written ({s:.2} s)",
         count(layout.atlases.len() as u64, "atlas", "atlases")
     ));
-    let (error, s) = record.stage("error", || meter.finish(scene, &charts));
+    let finishing = Instant::now();
+    let error = meter.finish(scene, charts);
     // The error's time also holds placing its points and the lookups done atlas by atlas.
-    record.time("error", s + (placing + lookups).as_secs_f64());
-    observer.stage(&error.line());
+    record.time(
+        "error",
+        (finishing.elapsed() + placing + lookups).as_secs_f64(),
+    );
+    record.peak("error");
 
-    Ok(Baked {
-        charts,
-        tonemap,
-        resolutions: measured.frames,
-        caps: measured.caps,
+    Ok(Pass {
         sizes,
         allocation,
         layout,
@@ -353,9 +549,6 @@ pub fn bake(
         simplification,
         useful,
         error,
-        layout_padding: settings.atlas.padding,
-        timings_s: record.timings_s,
-        peak_rss_bytes: record.peak_rss_bytes,
     })
 }
 
@@ -459,9 +652,83 @@ pub struct AllocationReport {
     pub refined_charts: usize,
     /// Charts halved on one axis more than on the other.
     pub anisotropic_charts: usize,
+    /// Per chart, the mean squared displayed error its curves predict at the size chosen,
+    /// display levels² per channel (not in report.json).
+    #[serde(skip)]
+    pub predicted_mse: Vec<f64>,
+    /// Per chart, the halvings chosen along u and v (negative: refinements).
+    #[serde(skip)]
+    pub levels: Vec<[f64; 2]>,
+}
+
+/// What the closed loop did (report.json key `closed_loop`): the charts whose measured error
+/// was far over their curves' prediction re-allocated with the measured value and the atlases
+/// baked again, at most [`CLOSED_LOOP_ROUNDS`] times, the best measured bake written.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct ClosedLoopReport {
+    /// Re-allocations run (0: every chart measured within
+    /// [`allocate::CLOSED_LOOP_FACTOR`] × its prediction + [`allocate::CLOSED_LOOP_ROUNDING`]
+    /// levels²).
+    pub rounds: u32,
+    /// Charts re-allocated, each counted once.
+    pub charts_reallocated: usize,
+    /// PSNR of the first bake, then of each re-bake, dB.
+    pub psnr_db: Vec<f64>,
+    /// p99.9 of the same bakes, display levels.
+    pub p999: Vec<f64>,
+    /// The bake written (an index into `psnr_db`).
+    pub kept: usize,
+    #[serde(skip)]
+    reallocated: std::collections::BTreeSet<u32>,
+}
+
+impl ClosedLoopReport {
+    fn first(error: &metrics::ErrorReport) -> ClosedLoopReport {
+        ClosedLoopReport {
+            psnr_db: vec![error.psnr],
+            p999: vec![error.p999],
+            ..ClosedLoopReport::default()
+        }
+    }
+
+    fn reallocate(&mut self, charts: &[allocate::Underpredicted]) {
+        self.rounds += 1;
+        self.reallocated.extend(charts.iter().map(|u| u.chart));
+        self.charts_reallocated = self.reallocated.len();
+    }
+
+    fn measured(&mut self, error: &metrics::ErrorReport) {
+        self.psnr_db.push(error.psnr);
+        self.p999.push(error.p999);
+        self.kept = self.psnr_db.len() - 1;
+    }
+
+    /// The terminal line.
+    fn line(&self) -> String {
+        format!("closed loop: {}", self.summary())
+    }
+
+    /// What it did, in a line (report.html's).
+    pub fn summary(&self) -> String {
+        let list = |v: &[f64]| {
+            (v.iter().map(|x| format!("{x:.1}")))
+                .collect::<Vec<_>>()
+                .join(" → ")
+        };
+        format!(
+            "{}, {} re-allocated; PSNR {} dB, p99.9 {} levels; bake {} of {} kept",
+            count(self.rounds, "round", "rounds"),
+            count(self.charts_reallocated as u64, "chart", "charts"),
+            list(&self.psnr_db),
+            list(&self.p999),
+            self.kept + 1,
+            self.psnr_db.len()
+        )
+    }
 }
 
 /// What stage 3 leaves of a chart.
+#[derive(Clone)]
 enum Stage3 {
     /// The paper's rule: the size it halved to.
     Paper(compress::Compressed),
@@ -632,6 +899,10 @@ fn chart_sizes(
             .filter(|l| l.kx < 0.0 || l.ky < 0.0)
             .count(),
         anisotropic_charts: allocation.levels.iter().filter(|l| l.kx != l.ky).count(),
+        predicted_mse: (allocation.levels.iter().zip(&candidates))
+            .map(|(l, c)| c.curves.mse(l.kx, l.ky))
+            .collect(),
+        levels: allocation.levels.iter().map(|l| [l.kx, l.ky]).collect(),
     };
     (allocation.sizes(&candidates), Some(report))
 }

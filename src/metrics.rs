@@ -57,7 +57,7 @@ const ERROR_SEED: u64 = 0x5eed_e440;
 /// PSNR reported for an exact bake, dB.
 pub const MAX_PSNR_DB: f64 = 99.0;
 /// Charts with fewer points than this are not ranked among the worst.
-const MIN_POINTS_PER_RANKED_CHART: usize = 20;
+pub const MIN_POINTS_PER_RANKED_CHART: usize = 20;
 /// A point is inside a triangle when no barycentric weight is below minus this (rounding).
 const INSIDE_TOLERANCE: f64 = 1e-9;
 /// A point this close to the input point its chart plane locates, metres, is measured there
@@ -599,8 +599,9 @@ pub struct ErrorMeter {
     worst_channel: Vec<f32>,
     /// Sum of relative luminance errors, and their count.
     relative: (f64, usize),
-    /// Per chart: summed squared channel errors, points, largest channel error.
-    per_chart: Vec<(f64, usize, f32)>,
+    /// Per chart: summed squared channel errors, points, largest channel error, and the
+    /// summed squared channel errors of its points matched off the chart.
+    per_chart: Vec<(f64, usize, f32, f64)>,
     /// The probes' mean and largest distance to their reference points, metres.
     distance_mean_m: f64,
     distance_max_m: f64,
@@ -657,7 +658,7 @@ impl ErrorMeter {
             squares: 0.0,
             worst_channel: Vec::with_capacity(points),
             relative: (0.0, 0),
-            per_chart: vec![(0.0, 0, 0.0); charts.len()],
+            per_chart: vec![(0.0, 0, 0.0, 0.0); charts.len()],
             heat: Vec::new(),
             off_chart: (0.0, 0),
             subsets: [(0.0, 0); SUBSETS],
@@ -734,7 +735,7 @@ impl ErrorMeter {
             self.off_chart.0 += off_chart.0;
             self.off_chart.1 += off_chart.1;
             let max = worst.iter().copied().fold(0.0, f32::max);
-            self.per_chart[chart as usize] = (squares, worst.len(), max);
+            self.per_chart[chart as usize] = (squares, worst.len(), max, off_chart.0);
             self.worst_channel.extend(worst);
             self.relative.0 += relative.0;
             self.relative.1 += relative.1;
@@ -765,10 +766,11 @@ impl ErrorMeter {
             }
         };
         let per_chart: Vec<ChartError> = (self.per_chart.iter())
-            .map(|&(squares, points, max)| ChartError {
+            .map(|&(squares, points, max, off)| ChartError {
                 mse: squares / (3 * points.max(1)) as f64,
                 points,
                 max,
+                mse_on_chart: (squares - off).max(0.0) / (3 * points.max(1)) as f64,
             })
             .collect();
         let mut ranked: Vec<(u32, f64, usize)> = (per_chart.iter().enumerate())
@@ -916,6 +918,9 @@ pub struct ChartError {
     pub points: usize,
     /// The largest channel error at any of its points, display levels.
     pub max: f32,
+    /// `mse` without the points matched off the chart (what its texels can change), over
+    /// all its points.
+    pub mse_on_chart: f64,
 }
 
 impl ErrorReport {

@@ -77,6 +77,9 @@ pub struct Report {
     /// Present with the error-driven allocation.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub allocation: Option<crate::AllocationReport>,
+    /// What the closed loop did; present with the error-driven allocation.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub closed_loop: Option<crate::ClosedLoopReport>,
     /// How the output mesh kept `--simplify-error`: the bound, the distance measured.
     pub simplification: crate::SimplifyReport,
     /// Charts by the larger side of their compressed texture: each bucket counts sides in
@@ -174,6 +177,7 @@ pub fn build(
             .map(|c| c.width as u64 * c.height as u64)
             .sum(),
         allocation: baked.allocation.clone(),
+        closed_loop: baked.closed_loop.clone(),
         simplification: baked.simplification.clone(),
         chart_sizes,
         resolution_cap: baked.caps,
@@ -266,9 +270,10 @@ impl Recorder {
         (out, seconds)
     }
 
-    /// Records the seconds of a stage its caller timed (stages that interleave with others).
+    /// Records the seconds of a stage its caller timed (stages that interleave with others),
+    /// added to its earlier runs' (the closed loop runs stages 4 and 5 again).
     pub fn time(&mut self, name: &str, seconds: f64) {
-        self.timings_s.insert(name.to_string(), seconds);
+        *self.timings_s.entry(name.to_string()).or_default() += seconds;
     }
 
     /// Records the peak memory since the last mark as `name`, and starts the next stage's.
@@ -282,7 +287,8 @@ impl Recorder {
             sampled.max(now)
         };
         self.high_water = high_water;
-        self.peak_rss_bytes.insert(name.to_string(), peak);
+        let recorded = self.peak_rss_bytes.entry(name.to_string()).or_default();
+        *recorded = (*recorded).max(peak);
     }
 }
 

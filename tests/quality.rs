@@ -34,3 +34,37 @@ fn the_classroom_lamps_bake_as_well_as_the_room_around_them() {
     }
     assert!(faces >= 16, "{faces} housing faces measured");
 }
+
+/// Issue 21's closed loop, where the curves are known to be blind: with one sample per texel
+/// (`--jitter 1`) stage 2 cannot measure its own error, and 7 of the classroom's lamp housing
+/// faces were predicted at 0.0004 levels² and measured at 0.47–0.68 (at 3d9e9ce,
+/// `lumatlas bake classroom.glb -o OUT --jitter 1`). In one atlas the allocation starved them:
+/// 46.6 dB. The loop re-allocates them with the measured value (57.4 dB); the bake written is
+/// the best it measured, and fewer charts than it re-allocated are still over their prediction.
+#[test]
+fn the_closed_loop_refines_the_charts_whose_curves_were_blind() {
+    let path = std::env::temp_dir().join(format!("lumatlas-loop-{}.glb", std::process::id()));
+    sample::write(&SampleName::Classroom, &path).unwrap();
+    let scene = load(&path, &LoadOptions::default()).unwrap();
+    std::fs::remove_file(&path).unwrap();
+    let mut settings = Settings::default();
+    settings.texture.jitter = 1;
+    settings.atlas.atlases = 1;
+    let baked = bake(&scene, &settings, &Quiet, &mut |_, _| Ok(())).unwrap();
+    let report = baked.closed_loop.as_ref().unwrap();
+    assert!(report.rounds >= 1, "{report:?}");
+    assert!(report.charts_reallocated >= 6, "{report:?}");
+    assert_eq!(report.psnr_db.len() as u32, report.rounds + 1);
+    let best = report.psnr_db.iter().copied().fold(f64::MIN, f64::max);
+    assert_eq!(report.psnr_db[report.kept], best, "{report:?}");
+    assert!(
+        report.psnr_db[report.kept] > report.psnr_db[0] + 6.0,
+        "{report:?}"
+    );
+    assert!(report.p999[report.kept] <= report.p999[0], "{report:?}");
+    assert_eq!(baked.error.psnr, best);
+    // What is still over its prediction could not be given more texels.
+    let allocation = baked.allocation.as_ref().unwrap();
+    let left = lumatlas::allocate::underpredicted(&allocation.predicted_mse, &baked.error.charts);
+    assert!(left.len() < report.charts_reallocated, "{left:?}");
+}

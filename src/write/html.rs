@@ -168,6 +168,9 @@ pub fn write_to(w: &mut impl Write, report: &Report, settings: &Settings) -> std
             e.samples
         ),
     )?;
+    if let Some(closed) = &report.closed_loop {
+        row(w, "closed loop", escape(&closed.summary()))?;
+    }
     row(
         w,
         "triangles",
