@@ -41,6 +41,11 @@ scripts/validate_gltf.sh --max-warnings 0 "$lightmap/scene.gltf"
 "$(scripts/python_env.sh)" scripts/check_lightmap.py "$lightmap"
 scripts/render_vrml.sh "$out" "$out/view3dscene.png"
 python3 scripts/check_image.py "$out/view3dscene.png"
+echo "== mipmap bleeding in view3dscene at 1280x960 and 320x240: none up to the default 3 mip levels; without the mip-safe layout, some (the detector's self-test)"
+scripts/mip_bleed.sh "$out" --max-level 3
+unsafe="$(mktemp -d)"
+cargo run --release --quiet -- bake samples/room.glb -o "$unsafe" --mip-levels 0 --no-html
+scripts/mip_bleed.sh "$unsafe" --max-level 3 --expect-bleeding
 echo "== the room's report.html in Chromium through lumatlas view: both scenes in X_ITE against view3dscene"
 # The top of the report as Chromium shows it; LUMATLAS_BLESS=1 makes it the README's picture.
 screenshot="target/report-screenshot.png"

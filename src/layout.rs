@@ -365,7 +365,7 @@ pub fn layout(
                     .zip(&rects)
                     .map(|(&i, &(w, h))| frame(&sizes[i], w - 2 * p, h - 2 * p))
                     .collect();
-                if let Some(packing) = pack::pack(&rects, s) {
+                if let Some(packing) = pack::pack_on_grid(&rects, s, settings.block()) {
                     let charts = g
                         .iter()
                         .zip(&packing.placements)
@@ -450,7 +450,7 @@ fn pack_across(
                     .collect();
                 pack::pack_xatlas(&uv, &masks, p, n, s)
             }
-            None => pack::pack_masks_across(&masks, n, s),
+            None => pack::pack_masks_across_on_grid(&masks, n, s, settings.block()),
         };
         placed.map(|placed| (frames, masks, placed))
     };
@@ -510,7 +510,7 @@ fn pack_across(
             (side(true), side(false), kept())
         } else {
             let bin_masks: Vec<Mask> = members.iter().map(|&i| masks[i].clone()).collect();
-            match pack::pack_masks(&bin_masks, s) {
+            match pack::pack_masks_on_grid(&bin_masks, s, settings.block()) {
                 Some(packing) => (packing.width, packing.height, packing.placements),
                 None => (s, s, kept()),
             }
@@ -556,6 +556,7 @@ mod tests {
         atlases: 2,
         atlas_size: 256,
         padding: 2,
+        mip_levels: 0,
         packer: crate::settings::Packer::Rect,
     };
 

@@ -142,6 +142,11 @@ pub fn bake(
     sink: &mut (dyn FnMut(AtlasId, &BakedAtlas) -> Result<(), BakeError> + Send),
 ) -> Result<Baked, BakeError> {
     let mut record = report::Recorder::start();
+    // The mip-safe layout's gutters: every stage sees the padding the layout uses.
+    let settings = &Settings {
+        atlas: settings.atlas.mip_safe(),
+        ..settings.clone()
+    };
 
     // Stage 1 - charts.
     let (charts, s) = record.stage("charts", || {
@@ -413,7 +418,7 @@ fn pack_and_bake(
             scene,
             charts,
             &layout.atlases[i],
-            padding,
+            raster::fit_padding(padding),
             settings.texture.jitter,
             what,
             &mipmaps,
@@ -451,7 +456,11 @@ fn pack_and_bake(
         "charts",
     );
     let mut finish = |(i, fitted): (usize, raster::FittedAtlas)| {
-        let image = raster::assemble(&layout.atlases[i], fitted);
+        let image = raster::assemble(
+            &layout.atlases[i],
+            fitted,
+            (padding, settings.atlas.block()),
+        );
         useful.push(image.useful());
         let display = raster::display_rgb8(&image, tonemap);
         let atlas = BakedAtlas {
@@ -1197,7 +1206,7 @@ mod tests {
         let (atlas, image) = (&baked.layout.atlases[0], &images[0]);
         let placed = &atlas.charts[0];
         let chart = &baked.charts[placed.chart];
-        let pad = s.atlas.padding;
+        let pad = baked.layout_padding;
         let mut checked = 0;
         for y in 1..placed.height - 1 {
             for x in 1..placed.width - 1 {
@@ -1293,15 +1302,15 @@ mod tests {
     fn uvs_inside_rectangles(scene: &Scene, s: &Settings) {
         let baked = bake(scene, s, &Quiet, &mut |_, _| Ok(())).unwrap();
         assert!(baked.layout.atlases.len() <= 2);
-        let pad = s.atlas.padding as f64;
+        let pad = baked.layout_padding as f64;
         for atlas in &baked.layout.atlases {
             assert!(atlas.width <= 512 && atlas.height <= 512);
             // MaxRects fills padded rectangles densely; masks interlock instead.
             if s.atlas.packer == settings::Packer::Rect {
                 assert!(
-                    atlas.efficiency(s.atlas.padding) >= 0.85,
+                    atlas.efficiency(baked.layout_padding) >= 0.85,
                     "{}",
-                    atlas.efficiency(s.atlas.padding)
+                    atlas.efficiency(baked.layout_padding)
                 );
             }
             for placed in &atlas.charts {
@@ -1326,7 +1335,7 @@ mod tests {
                         let uv = raster::atlas_uv(
                             placed,
                             chart,
-                            s.atlas.padding,
+                            baked.layout_padding,
                             (atlas.width, atlas.height),
                             plane,
                         );
@@ -1501,7 +1510,7 @@ mod tests {
         assert!(baked.allocation.unwrap().lambda > 0.0);
         assert_eq!(baked.layout.atlases.len(), 2);
         for atlas in &baked.layout.atlases {
-            let e = atlas.efficiency(s.atlas.padding);
+            let e = atlas.efficiency(baked.layout_padding);
             assert!(e >= 0.85, "{e}");
         }
     }

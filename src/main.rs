@@ -99,6 +99,12 @@ struct BakeArgs {
     /// Gutter texels on each side of a chart in an atlas.
     #[arg(long, allow_negative_numbers = true, default_value_t = lumatlas::settings::DEFAULT_PADDING)]
     padding: u32,
+    /// Mip levels that show no bleeding between charts: charts placed on a grid of 2^L
+    /// texels with gutters of at least 2^L (the padding grows to it), so the box-filtered
+    /// mipmaps viewers build average one chart per texel up to level L. Default: 3 (less in
+    /// atlases under 64 texels, whose gutters must leave half the side for charts).
+    #[arg(long, allow_negative_numbers = true)]
+    mip_levels: Option<u32>,
     /// Also write atlas_NN.exr with the linear quantity (in lightmap mode also
     /// lightmap_NN.exr, illuminance in lux).
     #[arg(long)]
@@ -192,6 +198,17 @@ impl BakeArgs {
             4 * self.padding < self.atlas_size,
             "must leave at least half the atlas side for charts",
         )?;
+        let mip_levels = match self.mip_levels {
+            Some(levels) => {
+                check_range(
+                    "--mip-levels",
+                    levels <= 15 && 4 * (1u64 << levels.min(15)) < self.atlas_size as u64,
+                    "must leave at least half the atlas side for charts (gutters of 2^L texels)",
+                )?;
+                levels
+            }
+            None => AtlasSettings::default_mip_levels(self.atlas_size),
+        };
         let mut input = input;
         if let Some(limit) = &mut input.memory {
             limit.reserved = lumatlas::memory::bake_bytes(self.atlases, self.atlas_size);
@@ -223,6 +240,7 @@ impl BakeArgs {
                 atlases: self.atlases,
                 atlas_size: self.atlas_size,
                 padding: self.padding,
+                mip_levels,
                 packer: self.packer,
             },
             simplify: SimplifySettings {

@@ -130,6 +130,26 @@ impl Mask {
         out
     }
 
+    /// The mask on a grid of `block` texels: a block is set when any of its texels is (the
+    /// mip-safe layout packs these, so that no grid block holds two charts).
+    pub fn coarsen(&self, block: u32) -> Mask {
+        if block <= 1 {
+            return self.clone();
+        }
+        let mut out = Mask::new(self.width.div_ceil(block), self.height.div_ceil(block));
+        for y in 0..self.height {
+            for (k, &word) in self.row(y).iter().enumerate() {
+                let mut bits = word;
+                while bits != 0 {
+                    let x = k as u32 * 64 + bits.trailing_zeros();
+                    bits &= bits - 1;
+                    out.set(x / block, y / block);
+                }
+            }
+        }
+        out
+    }
+
     /// The mask mirrored on its diagonal: `transpose().get(y, x) == get(x, y)`. This is how a
     /// placement marked `rotated` lands in an atlas (see [`crate::raster`]). Done in 64 × 64
     /// blocks of words.
@@ -283,6 +303,23 @@ pub fn chart_triangles(scene: &Scene, chart: &Chart, frame: &TexelFrame) -> Vec<
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn a_coarsened_mask_sets_every_block_a_texel_of_it_is_in() {
+        let mut m = Mask::new(70, 9);
+        m.set(0, 0);
+        m.set(69, 8);
+        m.set(8, 3);
+        let c = m.coarsen(8);
+        assert_eq!((c.width, c.height), (9, 2));
+        let set: Vec<(u32, u32)> = (0..c.height)
+            .flat_map(|y| (0..c.width).map(move |x| (x, y)))
+            .filter(|&(x, y)| c.get(x, y))
+            .collect();
+        assert_eq!(set, [(0, 0), (1, 0), (8, 1)]);
+        assert_eq!(m.coarsen(1), m);
+    }
+
     use super::*;
     use crate::charts::{build, clip_to_rect, ChartSettings, Rect};
     use glam::{DVec3, Vec3};

@@ -66,6 +66,29 @@ const INSIDE_TOLERANCE: f64 = 1e-9;
 /// charts mostly stop here).
 const ON_INPUT_M: f64 = 1e-6;
 
+/// Mip levels the meter measures beyond level 0 (as viewers build them: 2 × 2 means of the
+/// 8-bit image, level by level).
+pub const MIP_LEVELS_MEASURED: usize = 4;
+/// One probe in this many (on a planar chart, matched on its own chart) is also measured at
+/// the mip levels: 125,000 of the million, enough for a level's PSNR within about 0.2 dB.
+const MIP_PROBE_STRIDE: usize = 8;
+/// Reference samples per axis across a level's texel footprint.
+const MIP_SAMPLES: usize = 3;
+
+/// A probe measured at the mip levels too.
+#[derive(Clone, Copy, Debug)]
+struct MipProbe {
+    uv: Vec2,
+    /// Its level-0 reference (the probe's).
+    reference0: Vec3,
+    /// Per level 1..=[`MIP_LEVELS_MEASURED`]: the exact signal box-filtered over the level's
+    /// texel (its footprint of 2^k × 2^k level-0 texels around the point, on the chart),
+    /// display levels.
+    reference: [Vec3; MIP_LEVELS_MEASURED],
+    /// Bit k − 1: level k's footprint reaches past the chart's edge (a border point).
+    border: u8,
+}
+
 /// One measuring point, with its reference.
 #[derive(Clone, Copy, Debug)]
 struct Probe {
@@ -367,6 +390,8 @@ struct ChartProbes {
     chart: u32,
     atlas: u32,
     probes: Vec<Probe>,
+    /// Those measured at the mip levels too.
+    mip: Vec<MipProbe>,
     /// The sum and the largest of the probes' distances to their own chart's input, m.
     distance_sum_m: f64,
     distance_max_m: f64,
@@ -450,6 +475,7 @@ fn probes(
                 chart,
                 atlas: mesh.parts[p].atlas.0,
                 probes: Vec::with_capacity(points.len()),
+                mip: Vec::new(),
                 distance_sum_m: 0.0,
                 distance_max_m: 0.0,
                 geometric_max: 0.0,
@@ -495,8 +521,28 @@ fn probes(
                     let moved = (reference - own).abs().max_element();
                     out.geometric_max = out.geometric_max.max(moved);
                 }
+                let uv = ua * w.x + ub * w.y + uc * w.z;
+                if under.is_none() && other.is_none() && i % MIP_PROBE_STRIDE == 0 {
+                    let chart = &charts[chart as usize];
+                    let (placed, size) =
+                        placed[chart.id.0 as usize].expect("every chart is placed");
+                    let reference_here = reference;
+                    let (reference, border) = mip_references(
+                        scene,
+                        (chart, &grid),
+                        (placed, size, padding),
+                        uv,
+                        (tonemap, what),
+                    );
+                    out.mip.push(MipProbe {
+                        uv: uv.as_vec2(),
+                        reference0: reference_here,
+                        reference,
+                        border,
+                    });
+                }
                 out.probes.push(Probe {
-                    uv: (ua * w.x + ub * w.y + uc * w.z).as_vec2(),
+                    uv: uv.as_vec2(),
                     reference,
                     reference_luma: luma(linear),
                     off_chart: other.is_some(),
@@ -505,6 +551,83 @@ fn probes(
             Some(out)
         })
         .collect()
+}
+
+/// The exact signal box-filtered over each mip level's texel around atlas point `uv` of a
+/// planar chart: the mean of [`MIP_SAMPLES`]² display values on a grid across the 2^k × 2^k
+/// level-0 texels centred on it, those on the chart only; and which levels' footprints reach
+/// past the chart's edge (bit k − 1).
+fn mip_references(
+    scene: &Scene,
+    (chart, grid): (&Chart, &ChartGrid),
+    (placed, size, padding): (&crate::layout::Placed, (u32, u32), u32),
+    uv: DVec2,
+    (tonemap, what): (&ToneMap, Quantity),
+) -> ([Vec3; MIP_LEVELS_MEASURED], u8) {
+    let column = uv.x * size.0 as f64 - (placed.placement.x + padding) as f64;
+    let row = uv.y * size.1 as f64 - (placed.placement.y + padding) as f64;
+    let t = if placed.placement.rotated {
+        DVec2::new(row, column)
+    } else {
+        DVec2::new(column, row)
+    };
+    let frame = placed.frame();
+    let mut reference = [Vec3::ZERO; MIP_LEVELS_MEASURED];
+    let mut border = 0u8;
+    for (k, out) in reference.iter_mut().enumerate() {
+        let side = (2u32 << k) as f64;
+        let (mut sum, mut n) = (Vec3::ZERO, 0u32);
+        for a in 0..MIP_SAMPLES {
+            for b in 0..MIP_SAMPLES {
+                let step = |j: usize| ((j as f64 + 0.5) / MIP_SAMPLES as f64 - 0.5) * side;
+                let q = frame.plane_of(chart, t + DVec2::new(step(a), step(b)));
+                // Off the chart's rectangle, no triangle of it is there (and the grid's search
+                // for the nearest one would cross every cell: 1.6 km off at 100 m texels).
+                let inside = q.cmpge(chart.rect.min).all() && q.cmple(chart.rect.max).all();
+                let at = inside
+                    .then(|| grid.locate(q))
+                    .filter(|at| at.distance == 0.0);
+                let Some(at) = at else {
+                    border |= 1 << k;
+                    continue;
+                };
+                sum += tonemap.display(quantity(scene, at.triangle, at.weights.as_vec3(), what));
+                n += 1;
+            }
+        }
+        // A footprint off the chart but for its centre (a sliver): the point itself.
+        *out = if n > 0 {
+            sum / n as f32
+        } else {
+            let at = grid.locate(frame.plane_of(chart, t));
+            tonemap.display(quantity(scene, at.triangle, at.weights.as_vec3(), what))
+        };
+    }
+    (reference, border)
+}
+
+/// The mip levels 1..=`levels` of an 8-bit image as viewers build them: each the 2 × 2 means
+/// of the one before, rounded (a side of 1 stays 1).
+fn mip_chain(display: &image::RgbImage, levels: usize) -> Vec<image::RgbImage> {
+    let mut out: Vec<image::RgbImage> = Vec::with_capacity(levels);
+    for _ in 0..levels {
+        let prev = out.last().unwrap_or(display);
+        let (w, h) = ((prev.width() / 2).max(1), (prev.height() / 2).max(1));
+        let next = image::RgbImage::from_fn(w, h, |x, y| {
+            let mut sum = [0u32; 3];
+            for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                let px = (2 * x + dx).min(prev.width() - 1);
+                let py = (2 * y + dy).min(prev.height() - 1);
+                let p = prev.get_pixel(px, py).0;
+                for c in 0..3 {
+                    sum[c] += p[c] as u32;
+                }
+            }
+            image::Rgb(sum.map(|s| ((s + 2) / 4) as u8))
+        });
+        out.push(next);
+    }
+    out
 }
 
 /// For a chart with per-triangle coordinates: the input point under `p`, from `start` (the
@@ -609,6 +732,9 @@ pub struct ErrorMeter {
     heat: Vec<HeatMap>,
     /// Summed squared channel errors and count of the probes matched off their chart.
     off_chart: (f64, usize),
+    /// Per mip level 1..: summed squared channel errors and points, of the interior and of
+    /// the border probes, and the largest channel error at a border probe.
+    mip: [MipSums; MIP_LEVELS_MEASURED],
     /// Summed squared channel errors and points of [`SUBSETS`] interleaved subsets of the
     /// probes (every chart's k-th probe goes to subset k mod SUBSETS), for the PSNR's interval.
     subsets: [(f64, usize); SUBSETS],
@@ -661,6 +787,7 @@ impl ErrorMeter {
             per_chart: vec![(0.0, 0, 0.0, 0.0); charts.len()],
             heat: Vec::new(),
             off_chart: (0.0, 0),
+            mip: [MipSums::default(); MIP_LEVELS_MEASURED],
             subsets: [(0.0, 0); SUBSETS],
         }
     }
@@ -720,6 +847,19 @@ impl ErrorMeter {
                 (c.chart, squares, worst, relative, subsets, off_chart)
             })
             .collect();
+        // The mip levels, as a viewer's box-filtered mipmaps show them.
+        if now.iter().any(|c| !c.mip.is_empty()) {
+            let mips = mip_chain(display, MIP_LEVELS_MEASURED);
+            for c in &now {
+                for probe in &c.mip {
+                    let level0 = lookup(display, probe.uv) - probe.reference0;
+                    for (k, (mip, sums)) in mips.iter().zip(&mut self.mip).enumerate() {
+                        let diff = lookup(mip, probe.uv) - probe.reference[k];
+                        sums.add(diff, level0, probe.border & (1 << k) != 0);
+                    }
+                }
+            }
+        }
         if self.heat.len() <= atlas as usize {
             self.heat.resize(atlas as usize + 1, HeatMap::new(1, 1));
         }
@@ -827,6 +967,9 @@ impl ErrorMeter {
                 },
             },
             worst_charts,
+            mip_levels: (self.mip.iter().enumerate())
+                .map(|(k, sums)| sums.report(k as u32 + 1))
+                .collect(),
             heat_maps: self.heat,
             charts: per_chart,
         }
@@ -891,6 +1034,8 @@ pub struct ErrorReport {
     /// The points whose matching input point is not on their own chart.
     pub geometric: GeometricError,
     pub worst_charts: Vec<WorstChart>,
+    /// Per mip level 1..=4, the error a viewer's mipmaps show.
+    pub mip_levels: Vec<MipLevelError>,
     /// Per atlas, where its error is (for report.html; not in report.json).
     #[serde(skip)]
     pub heat_maps: Vec<HeatMap>,
@@ -908,6 +1053,71 @@ pub struct GeometricError {
     pub points: usize,
     /// Their share of the summed squared error (0 to 1).
     pub share: f64,
+}
+
+/// Running sums of one mip level's errors.
+#[derive(Clone, Copy, Debug, Default)]
+struct MipSums {
+    interior: (f64, usize),
+    border: (f64, usize),
+    border_max: f32,
+    /// The border points' squared errors at level 0.
+    border_level0: f64,
+}
+
+impl MipSums {
+    fn add(&mut self, diff: Vec3, level0: Vec3, border: bool) {
+        let square = diff.length_squared() as f64;
+        let sums = if border {
+            self.border_max = self.border_max.max(diff.abs().max_element());
+            self.border_level0 += level0.length_squared() as f64;
+            &mut self.border
+        } else {
+            &mut self.interior
+        };
+        sums.0 += square;
+        sums.1 += 1;
+    }
+
+    fn report(&self, level: u32) -> MipLevelError {
+        let psnr = |(sq, n): (f64, usize)| psnr_of(sq / (3 * n.max(1)) as f64);
+        MipLevelError {
+            level,
+            points: self.interior.1 + self.border.1,
+            psnr_db: psnr((
+                self.interior.0 + self.border.0,
+                self.interior.1 + self.border.1,
+            )),
+            interior_psnr_db: psnr(self.interior),
+            border_points: self.border.1,
+            border_psnr_db: psnr(self.border),
+            border_level0_psnr_db: psnr((self.border_level0, self.border.1)),
+            border_max: self.border_max,
+        }
+    }
+}
+
+/// The error at one mip level (report.json `error.mip_levels[]`): a bilinear lookup of the
+/// level as viewers build it (2 × 2 means of the 8-bit image, level by level) against the exact
+/// signal box-filtered over the level's texel, on its chart, at one in eight of the points (on
+/// planar charts). Border points are those whose footprint reaches past their chart's edge:
+/// where a viewer's mipmaps average a chart with its neighbour, they are worse than the
+/// interior.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct MipLevelError {
+    pub level: u32,
+    pub points: usize,
+    pub psnr_db: f64,
+    /// Of the points whose footprint lies on their chart: the level's own filtering error.
+    pub interior_psnr_db: f64,
+    pub border_points: usize,
+    pub border_psnr_db: f64,
+    /// The same border points at level 0: what their edges cost before any mipmap (a
+    /// chart's border texels are the hardest to fit), so a level's border is bleeding only
+    /// where it is worse than both this and the interior.
+    pub border_level0_psnr_db: f64,
+    /// The largest channel error at a border point, display levels.
+    pub border_max: f32,
 }
 
 /// One chart's measured error.
@@ -1141,7 +1351,7 @@ mod tests {
         let mut mesh = baked.mesh.clone();
         change(&mut mesh, displays[0].width());
         let what = Quantity::Illuminance;
-        let placing = (&baked.layout, settings().atlas.padding);
+        let placing = (&baked.layout, baked.layout_padding);
         let index = SurfaceIndex::new(scene);
         let on = (scene, &index);
         let mut meter = ErrorMeter::new(on, &baked.charts, &mesh, placing, &baked.tonemap, what);
@@ -1332,7 +1542,7 @@ mod tests {
         let mut s = Settings::default();
         s.simplify.max_error_m = 0.01;
         let baked = crate::bake(&scene, &s, &Quiet, &mut |_, _| Ok(())).unwrap();
-        let pad = s.atlas.padding as f32;
+        let pad = baked.layout_padding as f32;
         let mut checked = 0;
         for part in &baked.mesh.parts {
             let atlas = &baked.layout.atlases[part.atlas.0 as usize];

@@ -31,6 +31,74 @@ pub struct Packing {
     pub placements: Vec<Placement>,
 }
 
+impl Placement {
+    /// The placement on a grid of `block` texels as texels.
+    fn scaled(self, block: u32) -> Placement {
+        Placement {
+            x: self.x * block,
+            y: self.y * block,
+            ..self
+        }
+    }
+}
+
+impl Packing {
+    /// A packing of grid blocks of `block` texels as texels.
+    fn scaled(self, block: u32) -> Packing {
+        Packing {
+            width: self.width * block,
+            height: self.height * block,
+            placements: self
+                .placements
+                .into_iter()
+                .map(|p| p.scaled(block))
+                .collect(),
+        }
+    }
+}
+
+/// [`pack`] on a grid of `block` texels (the mip-safe layout, [`crate::settings::AtlasSettings::block`]):
+/// every rectangle rounded up to whole blocks and placed on block corners.
+pub fn pack_on_grid(sizes: &[(u32, u32)], max_side: u32, block: u32) -> Option<Packing> {
+    if block <= 1 {
+        return pack(sizes, max_side);
+    }
+    let blocks: Vec<(u32, u32)> = (sizes.iter())
+        .map(|&(w, h)| (w.div_ceil(block), h.div_ceil(block)))
+        .collect();
+    pack(&blocks, max_side / block).map(|p| p.scaled(block))
+}
+
+/// [`pack_masks`] on a grid of `block` texels: every mask coarsened to the blocks it touches
+/// ([`Mask::coarsen`]), so no block holds two charts.
+pub fn pack_masks_on_grid(masks: &[Mask], max_side: u32, block: u32) -> Option<Packing> {
+    if block <= 1 {
+        return pack_masks(masks, max_side);
+    }
+    let blocks: Vec<Mask> = masks.iter().map(|m| m.coarsen(block)).collect();
+    pack_masks(&blocks, max_side / block).map(|p| p.scaled(block))
+}
+
+/// [`pack_masks_across`] on a grid of `block` texels.
+pub fn pack_masks_across_on_grid(
+    masks: &[Mask],
+    bins: usize,
+    side: u32,
+    block: u32,
+) -> Option<Vec<(usize, Placement)>> {
+    if block <= 1 {
+        return pack_masks_across(masks, bins, side);
+    }
+    let blocks: Vec<Mask> = masks.iter().map(|m| m.coarsen(block)).collect();
+    let placed = pack_masks_across(&blocks, bins, side / block)?;
+    Some(
+        placed
+            .into_iter()
+            .map(|(b, p)| (b, p.scaled(block)))
+            .collect(),
+    )
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 struct Free {
     x: u32,
@@ -1114,6 +1182,28 @@ pub fn fits_without_overlap(
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn on_a_grid_every_placement_is_on_a_block_corner_and_no_block_holds_two() {
+        let sizes = [(37, 20), (13, 13), (8, 8), (9, 30), (100, 4)];
+        let p = pack_on_grid(&sizes, 256, 8).unwrap();
+        let mut owner = vec![usize::MAX; (p.width / 8 * p.height / 8) as usize];
+        for (i, (pl, &(w, h))) in p.placements.iter().zip(&sizes).enumerate() {
+            assert!(pl.x % 8 == 0 && pl.y % 8 == 0, "{pl:?}");
+            let (w, h) = if pl.rotated { (h, w) } else { (w, h) };
+            for by in pl.y / 8..(pl.y + h).div_ceil(8) {
+                for bx in pl.x / 8..(pl.x + w).div_ceil(8) {
+                    let k = (by * p.width / 8 + bx) as usize;
+                    assert_eq!(owner[k], usize::MAX, "block ({bx}, {by})");
+                    owner[k] = i;
+                }
+            }
+        }
+        let masks: Vec<Mask> = sizes.iter().map(|&(w, h)| Mask::full(w, h)).collect();
+        let q = pack_masks_on_grid(&masks, 256, 8).unwrap();
+        assert!(q.placements.iter().all(|pl| pl.x % 8 == 0 && pl.y % 8 == 0));
+    }
+
     use super::*;
 
     #[test]

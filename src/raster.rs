@@ -95,6 +95,15 @@ pub fn plane_of_atlas_uv(
     placed.frame().plane_of(chart, t)
 }
 
+/// The gutter ring a chart's fit continues its function into, texels: the layout's padding,
+/// at most 2. A bilinear lookup inside the chart reaches one texel past it; farther out, the
+/// mip-safe layout's wider gutters are dilated from that ring (a constant continuation), as a
+/// linear one extrapolated 16 texels past a steep edge overshoots and the mip levels average
+/// it in (room at `--mip-levels 4`: level 4's border points 32.4 dB against 44.1 inside).
+pub fn fit_padding(padding: u32) -> u32 {
+    padding.min(2)
+}
+
 /// An atlas's charts fitted, window by window, before they are written into its image: per
 /// window, the index of its chart in the layout.
 pub struct FittedAtlas(Vec<(usize, FittedChart)>);
@@ -151,8 +160,16 @@ pub fn fit_atlas(
 }
 
 /// Writes each fitted chart into its own padded rectangle of the atlas (the gutter ring
-/// included), then dilates the rest.
-pub fn assemble(layout: &AtlasLayout, fitted: FittedAtlas) -> AtlasImage {
+/// included), then dilates the rest. On the mip-safe layout's grid of `block` texels (> 1),
+/// each block a chart's texels fall in is first filled from that chart alone, so that a mip
+/// texel over the block averages one chart; then the rest as before.
+pub fn assemble(
+    layout: &AtlasLayout,
+    fitted: FittedAtlas,
+    (padding, block): (u32, u32),
+) -> AtlasImage {
+    // The fits' padded rectangles start this far inside the layout's ([`fit_padding`]).
+    let inset = (padding - fit_padding(padding)) as usize;
     let (w, h) = (layout.width as usize, layout.height as usize);
     let mut image = AtlasImage {
         width: layout.width,
@@ -161,11 +178,15 @@ pub fn assemble(layout: &AtlasLayout, fitted: FittedAtlas) -> AtlasImage {
         covered: vec![false; w * h],
     };
     let mut filled = vec![false; w * h];
+    let mut owner = vec![NO_OWNER; if block > 1 { w * h } else { 0 }];
     for (i, fit) in fitted.0 {
         let placed = &layout.charts[i];
         // The atlas texel of the fit's texel (0, 0), and the atlas steps of one texel along
         // the fit's rows and columns (transposed when the placement is rotated).
-        let (x0, y0) = (placed.placement.x as usize, placed.placement.y as usize);
+        let (x0, y0) = (
+            placed.placement.x as usize + inset,
+            placed.placement.y as usize + inset,
+        );
         let (first, along, down) = if placed.placement.rotated {
             ((y0 + fit.x) * w + x0 + fit.y, w, 1)
         } else {
@@ -180,26 +201,81 @@ pub fn assemble(layout: &AtlasLayout, fitted: FittedAtlas) -> AtlasImage {
                     image.linear[i] = fit.values[k];
                     image.covered[i] = fit.covered[k];
                     filled[i] = true;
+                    if let Some(o) = owner.get_mut(i) {
+                        *o = placed.chart as u32;
+                    }
                 }
             }
         }
     }
+    if block > 1 {
+        let owners = block_owners(&image, &filled, &owner, block);
+        filled = dilate_within(&mut image, filled, Some(&owners));
+    }
     dilate(&mut image, filled);
     image
+}
+
+/// No chart (or two: the xatlas packer does not keep to the grid).
+const NO_OWNER: u32 = u32::MAX;
+
+/// Per texel, the chart whose written texels fall in its grid block, or [`NO_OWNER`].
+fn block_owners(image: &AtlasImage, filled: &[bool], owner: &[u32], block: u32) -> Vec<u32> {
+    let (w, h) = (image.width as usize, image.height as usize);
+    let b = block as usize;
+    let (bw, bh) = (w.div_ceil(b), h.div_ceil(b));
+    // u32::MAX - 1: not yet claimed.
+    let mut blocks = vec![NO_OWNER - 1; bw * bh];
+    for y in 0..h {
+        for x in 0..w {
+            let i = y * w + x;
+            if filled[i] {
+                let k = (y / b) * bw + x / b;
+                blocks[k] = match blocks[k] {
+                    c if c == NO_OWNER - 1 || c == owner[i] => owner[i],
+                    _ => NO_OWNER,
+                };
+            }
+        }
+    }
+    let mut out = vec![NO_OWNER; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let c = blocks[(y / b) * bw + x / b];
+            if c != NO_OWNER - 1 {
+                out[y * w + x] = c;
+            }
+        }
+    }
+    out
 }
 
 /// Fills every texel not yet `filled` from its nearest filled ones, ring by ring (each new texel
 /// takes the mean of its already-filled 8-neighbours), so bilinear filtering and mipmaps never
 /// pull in black; what lies beyond a chart's fitted gutter takes its outer colours, meeting a
 /// neighbour's halfway.
-pub fn dilate(image: &mut AtlasImage, mut filled: Vec<bool>) {
+pub fn dilate(image: &mut AtlasImage, filled: Vec<bool>) {
+    dilate_within(image, filled, None);
+}
+
+/// [`dilate`], within regions where `regions` is given: a texel is filled only from
+/// neighbours of its own region, and texels of no region ([`NO_OWNER`]) are left as they
+/// are. Returns what is filled.
+fn dilate_within(
+    image: &mut AtlasImage,
+    mut filled: Vec<bool>,
+    regions: Option<&[u32]>,
+) -> Vec<bool> {
     let (w, h) = (image.width as i64, image.height as i64);
+    let region = |i: usize| regions.map_or(0, |r| r[i]);
     let neighbours = |i: usize| {
         let (x, y) = ((i as i64) % w, (i as i64) / w);
+        let own = region(i);
         (-1..=1)
             .flat_map(move |dy| (-1..=1).map(move |dx| (x + dx, y + dy)))
             .filter(move |&(nx, ny)| (nx, ny) != (x, y) && nx >= 0 && ny >= 0 && nx < w && ny < h)
             .map(move |(nx, ny)| (ny * w + nx) as usize)
+            .filter(move |&n| region(n) == own && own != NO_OWNER)
     };
     // Only filled texels beside an empty one can start a ring: "an empty texel in the 3 × 3
     // around" is a row pass then a column pass over the atlas (no per-texel neighbourhood).
@@ -248,6 +324,7 @@ pub fn dilate(image: &mut AtlasImage, mut filled: Vec<bool>) {
         }
         frontier = ring;
     }
+    filled
 }
 
 /// The atlas as its PNG holds it: the tone map's display values, 8-bit sRGB, rounded. The
@@ -475,7 +552,7 @@ mod tests {
             &tonemap(),
             &|| {},
         );
-        assemble(layout, fitted)
+        assemble(layout, fitted, (2, 1))
     }
 
     #[test]

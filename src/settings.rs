@@ -13,6 +13,12 @@ pub const DEFAULT_ATLASES: u32 = 16;
 pub const DEFAULT_ATLAS_SIZE: u32 = 2048;
 /// Default of [`AtlasSettings::padding`].
 pub const DEFAULT_PADDING: u32 = 2;
+/// Default of [`AtlasSettings::mip_levels`].
+/// 3: gutters of 8 texels on a grid of 8. Measured (`lumatlas bake IN -o OUT --mip-levels L`),
+/// the atlas texels it costs over L = 0: room +2.5 % (a 2048 × 256 atlas more), gallery +4.2 %,
+/// the 300k cabin, whose budget binds, 0 and 51.22 → 51.21 dB; L = 4 costs the room +20 %
+/// (a sixth 2048² atlas) and the gallery +12.5 %.
+pub const DEFAULT_MIP_LEVELS: u32 = 3;
 
 /// How a group's charts are placed in its atlas.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
@@ -33,13 +39,44 @@ pub struct AtlasSettings {
     pub atlases: u32,
     /// Largest atlas side, texels (a power of two). Default: 2048.
     pub atlas_size: u32,
-    /// Texels of gutter on each side of a chart's rectangle. Default: 2.
+    /// Texels of gutter on each side of a chart's rectangle (at least 2^`mip_levels` are
+    /// used). Default: 2.
     pub padding: u32,
+    /// Mip levels that average one chart only (mip-safe layout): charts are placed on a grid
+    /// of 2^L texels, their gutters are at least 2^L wide and every grid block is filled from
+    /// one chart, so a viewer's box-filtered mipmaps do not bleed across charts at levels
+    /// 1..=L. Not with the xatlas packer (its placements are its own: only the gutter grows).
+    /// Default: 3.
+    pub mip_levels: u32,
     /// Default: shape.
     pub packer: Packer,
 }
 
 impl AtlasSettings {
+    /// [`DEFAULT_MIP_LEVELS`], or fewer where the gutters of 2^L texels would take more than
+    /// half an atlas side of `atlas_size` (the rule `--padding` keeps).
+    pub fn default_mip_levels(atlas_size: u32) -> u32 {
+        (0..=DEFAULT_MIP_LEVELS)
+            .rev()
+            .find(|&l| 4 * (1u64 << l) < atlas_size as u64)
+            .unwrap_or(0)
+    }
+
+    /// The grid the mip-safe layout places charts on, texels: 2^`mip_levels`.
+    pub fn block(&self) -> u32 {
+        1 << self.mip_levels.min(15)
+    }
+
+    /// The settings as the layout uses them: `padding` at least [`AtlasSettings::block`].
+    pub fn mip_safe(&self) -> AtlasSettings {
+        AtlasSettings {
+            padding: self
+                .padding
+                .max(if self.mip_levels > 0 { self.block() } else { 0 }),
+            ..*self
+        }
+    }
+
     /// The largest chart texture side that fits an atlas with its padding.
     pub fn max_chart_side(&self) -> u32 {
         self.atlas_size.saturating_sub(2 * self.padding).max(1)
@@ -52,6 +89,7 @@ impl Default for AtlasSettings {
             atlases: DEFAULT_ATLASES,
             atlas_size: DEFAULT_ATLAS_SIZE,
             padding: DEFAULT_PADDING,
+            mip_levels: DEFAULT_MIP_LEVELS,
             packer: Packer::default(),
         }
     }

@@ -328,7 +328,9 @@ fn a_small_budget_fits_the_room_into_two_small_atlases() {
     let (_, report) = bake_ok(
         "room",
         "room-small",
-        &["--atlases", "2", "--atlas-size", "512"],
+        // With 2-texel gutters: the mip-safe layout's 8-texel ones take a fifth of 512² atlases
+        // (useful 0.82 and 0.57 at the default --mip-levels 3, 46.0 → 44.9 dB).
+        &["--atlases", "2", "--atlas-size", "512", "--mip-levels", "0"],
     );
     // The multiplier takes texels where they buy the least error.
     assert!(report["allocation"]["lambda"].as_f64().unwrap() > 0.0);

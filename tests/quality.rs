@@ -68,3 +68,42 @@ fn the_closed_loop_refines_the_charts_whose_curves_were_blind() {
     let left = lumatlas::allocate::underpredicted(&allocation.predicted_mse, &baked.error.charts);
     assert!(left.len() < report.charts_reallocated, "{left:?}");
 }
+
+/// Issue 23's mip bleeding: viewers build box-filtered mipmaps of an atlas, and at the room's
+/// 2-texel gutters a level-3 texel averages a chart's edge with its neighbour's (the dotted
+/// line under the README picture's ceiling). The meter measures the levels as viewers build
+/// them; with `--mip-levels 3` the border points of levels 1–3 measure as well as the interior
+/// (the level's own filtering error), without it they do not (the self-test of the meter).
+#[test]
+fn the_mip_safe_layout_leaves_no_border_worse_than_the_interior() {
+    let scene = load(
+        std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/samples/room.glb")),
+        &LoadOptions::default(),
+    )
+    .unwrap();
+    let levels = |mip_levels: u32| {
+        let mut settings = Settings::default();
+        settings.atlas.mip_levels = mip_levels;
+        let baked = bake(&scene, &settings, &Quiet, &mut |_, _| Ok(())).unwrap();
+        (baked.error.psnr, baked.error.mip_levels)
+    };
+    let (psnr_unsafe, unsafe_levels) = levels(0);
+    let (psnr_safe, safe_levels) = levels(3);
+    for level in &safe_levels[..3] {
+        assert!(level.border_points > 1000, "{level:?}");
+        assert!(
+            level.border_psnr_db > level.interior_psnr_db - 1.0,
+            "{level:?}"
+        );
+    }
+    // Without it, level 3's borders bleed.
+    let level3 = &unsafe_levels[2];
+    assert!(
+        level3.border_psnr_db < level3.interior_psnr_db - 10.0,
+        "{level3:?}"
+    );
+    assert!(
+        psnr_safe > psnr_unsafe - 0.1,
+        "{psnr_safe} against {psnr_unsafe}"
+    );
+}
