@@ -102,7 +102,7 @@ struct BakeArgs {
     /// Mip levels that show no bleeding between charts: charts placed on a grid of 2^L
     /// texels with gutters of at least 2^L (the padding grows to it), so the box-filtered
     /// mipmaps viewers build average one chart per texel up to level L. Default: 3 (less in
-    /// atlases under 64 texels, whose gutters must leave half the side for charts).
+    /// atlases under 256 texels: gutters of at most a 32nd of the side).
     #[arg(long, allow_negative_numbers = true)]
     mip_levels: Option<u32>,
     /// Also write atlas_NN.exr with the linear quantity (in lightmap mode also

@@ -564,13 +564,7 @@ fn mip_references(
     uv: DVec2,
     (tonemap, what): (&ToneMap, Quantity),
 ) -> ([Vec3; MIP_LEVELS_MEASURED], u8) {
-    let column = uv.x * size.0 as f64 - (placed.placement.x + padding) as f64;
-    let row = uv.y * size.1 as f64 - (placed.placement.y + padding) as f64;
-    let t = if placed.placement.rotated {
-        DVec2::new(row, column)
-    } else {
-        DVec2::new(column, row)
-    };
+    let t = crate::raster::texel_of_atlas_uv(placed, padding, size, uv);
     let frame = placed.frame();
     let mut reference = [Vec3::ZERO; MIP_LEVELS_MEASURED];
     let mut border = 0u8;

@@ -85,14 +85,21 @@ pub fn plane_of_atlas_uv(
     atlas: (u32, u32),
     uv: DVec2,
 ) -> DVec2 {
+    placed
+        .frame()
+        .plane_of(chart, texel_of_atlas_uv(placed, padding, atlas, uv))
+}
+
+/// The chart texel coordinates (texels from its texture's corner, along its u and v) of atlas
+/// point `uv` (the atlas `atlas` texels wide and high).
+pub fn texel_of_atlas_uv(placed: &Placed, padding: u32, atlas: (u32, u32), uv: DVec2) -> DVec2 {
     let column = uv.x * atlas.0 as f64 - (placed.placement.x + padding) as f64;
     let row = uv.y * atlas.1 as f64 - (placed.placement.y + padding) as f64;
-    let t = if placed.placement.rotated {
+    if placed.placement.rotated {
         DVec2::new(row, column)
     } else {
         DVec2::new(column, row)
-    };
-    placed.frame().plane_of(chart, t)
+    }
 }
 
 /// The gutter ring a chart's fit continues its function into, texels: the layout's padding,

@@ -53,12 +53,12 @@ pub struct AtlasSettings {
 }
 
 impl AtlasSettings {
-    /// [`DEFAULT_MIP_LEVELS`], or fewer where the gutters of 2^L texels would take more than
-    /// half an atlas side of `atlas_size` (the rule `--padding` keeps).
+    /// [`DEFAULT_MIP_LEVELS`], or fewer in atlases under 256 texels: gutters of 2^L at most
+    /// a 32nd of the side (at 64², 8-texel gutters left 9 small charts no room in 2 atlases).
     pub fn default_mip_levels(atlas_size: u32) -> u32 {
         (0..=DEFAULT_MIP_LEVELS)
             .rev()
-            .find(|&l| 4 * (1u64 << l) < atlas_size as u64)
+            .find(|&l| 32 * (1u64 << l) <= atlas_size as u64)
             .unwrap_or(0)
     }
 
