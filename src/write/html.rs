@@ -171,6 +171,27 @@ pub fn write_to(w: &mut impl Write, report: &Report, settings: &Settings) -> std
     if let Some(closed) = &report.closed_loop {
         row(w, "closed loop", escape(&closed.summary()))?;
     }
+    if !e.mip_levels.is_empty() {
+        // Interior against border points per level: a border far under the interior is a
+        // viewer's mipmaps averaging a chart with its neighbour.
+        let levels: Vec<String> = (e.mip_levels.iter())
+            .map(|m| {
+                format!(
+                    "{}: {:.1} / {:.1}",
+                    m.level, m.interior_psnr_db, m.border_psnr_db
+                )
+            })
+            .collect();
+        row(
+            w,
+            "mip levels",
+            format!(
+                "PSNR inside / at chart borders, dB (safe up to level {}): {}",
+                settings.atlas.mip_levels,
+                levels.join("; ")
+            ),
+        )?;
+    }
     row(
         w,
         "triangles",
