@@ -391,12 +391,8 @@ def reference(outdir, refdir, radius_override=None):
 
     original = parse((outdir / "scene.wrl").read_text(encoding="utf-8"))
     top = walk(top)
-    text = [header + "\n# mip_bleed.py: the reference of " + str(outdir / "scene.wrl") +
-            ", every chart in a texture of its own\n"]
-    for node in top:
-        write(text, node)
-        text.append("\n")
-    (refdir / "scene.wrl").write_text("".join(text), encoding="utf-8")
+    write_scene(refdir / "scene.wrl", header, "the reference of " + str(outdir / "scene.wrl") +
+                ", every chart in a texture of its own", top)
     (refdir / "charts.json").write_text(json.dumps(summary, indent=1) + "\n")
     texels_scene(outdir, refdir, original, header)
     return 0
@@ -434,12 +430,18 @@ def texels_scene(outdir, refdir, top, header):
 
     for node in top:
         visit(node)
-    text = [header + "\n# mip_bleed.py: " + str(outdir / "scene.wrl") +
-            " with atlases of texel coordinates\n"]
+    write_scene(refdir / "texels.wrl", header,
+                str(outdir / "scene.wrl") + " with atlases of texel coordinates", top)
+
+
+def write_scene(path, header, comment, top):
+    """Writes the nodes `top` as a VRML file at `path`: `header`, then a comment line saying
+    what the file is."""
+    text = [header + "\n# mip_bleed.py: " + comment + "\n"]
     for node in top:
         write(text, node)
         text.append("\n")
-    (refdir / "texels.wrl").write_text("".join(text), encoding="utf-8")
+    path.write_text("".join(text), encoding="utf-8")
 
 
 def mip_level(texels):

@@ -3,7 +3,17 @@
 
 use lumatlas::sample::{self, SampleName};
 use lumatlas::scene::{load, LoadOptions};
-use lumatlas::{bake, Quiet, Settings};
+use lumatlas::{bake, Quiet, Scene, Settings};
+
+/// The classroom sample, loaded (written to a file of its own per test, `name`, since the
+/// tests run in parallel).
+fn classroom(name: &str) -> Scene {
+    let path = std::env::temp_dir().join(format!("lumatlas-{name}-{}.glb", std::process::id()));
+    sample::write(&SampleName::Classroom, &path).unwrap();
+    let scene = load(&path, &LoadOptions::default()).unwrap();
+    std::fs::remove_file(&path).unwrap();
+    scene
+}
 
 /// Issue 21's classroom: trough luminaires whose inner faces, 8 cm across, carry a ridge of
 /// 20,000+ lux along their centre lines. Their short axis, under 30 stage-2 texels, was never
@@ -11,10 +21,7 @@ use lumatlas::{bake, Quiet, Settings};
 /// at 7 levels RMSE each (measured at e5b2868, `lumatlas bake classroom.glb -o OUT`).
 #[test]
 fn the_classroom_lamps_bake_as_well_as_the_room_around_them() {
-    let path = std::env::temp_dir().join(format!("lumatlas-classroom-{}.glb", std::process::id()));
-    sample::write(&SampleName::Classroom, &path).unwrap();
-    let scene = load(&path, &LoadOptions::default()).unwrap();
-    std::fs::remove_file(&path).unwrap();
+    let scene = classroom("lamps");
     let baked = bake(&scene, &Settings::default(), &Quiet, &mut |_, _| Ok(())).unwrap();
     let error = &baked.error;
     assert!(error.p999 <= 6.0, "{error:?}");
@@ -43,10 +50,7 @@ fn the_classroom_lamps_bake_as_well_as_the_room_around_them() {
 /// the best it measured, and fewer charts than it re-allocated are still over their prediction.
 #[test]
 fn the_closed_loop_refines_the_charts_whose_curves_were_blind() {
-    let path = std::env::temp_dir().join(format!("lumatlas-loop-{}.glb", std::process::id()));
-    sample::write(&SampleName::Classroom, &path).unwrap();
-    let scene = load(&path, &LoadOptions::default()).unwrap();
-    std::fs::remove_file(&path).unwrap();
+    let scene = classroom("loop");
     let mut settings = Settings::default();
     settings.texture.jitter = 1;
     settings.atlas.atlases = 1;
