@@ -17,6 +17,7 @@
 #![forbid(unsafe_code)]
 
 pub mod allocate;
+pub mod atlas_mips;
 pub mod bake_dir;
 pub mod chart_texture;
 pub mod charts;
@@ -1175,6 +1176,7 @@ mod tests {
                 height: image.height,
                 linear: image.linear.clone(),
                 covered: image.covered.clone(),
+                chart: image.chart.clone(),
             });
             Ok(())
         })

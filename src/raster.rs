@@ -46,7 +46,13 @@ pub struct AtlasImage {
     pub linear: Vec<Vec3>,
     /// Texels a chart triangle covers (before dilation).
     pub covered: Vec<bool>,
+    /// Per texel, the chart (index into the bake's charts) whose covered texel it is;
+    /// [`NO_CHART`] where no chart covers it. The chart-aware mip chain averages by it.
+    pub chart: Vec<u32>,
 }
+
+/// [`AtlasImage::chart`] of a texel no chart covers.
+pub const NO_CHART: u32 = u32::MAX;
 
 impl AtlasImage {
     /// Covered texels over all texels.
@@ -183,6 +189,7 @@ pub fn assemble(
         height: layout.height,
         linear: vec![Vec3::ZERO; w * h],
         covered: vec![false; w * h],
+        chart: vec![NO_CHART; w * h],
     };
     let mut filled = vec![false; w * h];
     let mut owner = vec![NO_OWNER; if block > 1 { w * h } else { 0 }];
@@ -207,6 +214,9 @@ pub fn assemble(
                     let i = first + y * down + x * along;
                     image.linear[i] = fit.values[k];
                     image.covered[i] = fit.covered[k];
+                    if fit.covered[k] {
+                        image.chart[i] = placed.chart as u32;
+                    }
                     filled[i] = true;
                     if let Some(o) = owner.get_mut(i) {
                         *o = placed.chart as u32;
@@ -529,6 +539,7 @@ mod tests {
             height: 128,
             linear: vec![Vec3::ZERO; 128 * 128],
             covered: vec![false; 128 * 128],
+            chart: vec![NO_CHART; 128 * 128],
         };
         for y in 0..r.height {
             for x in 0..r.width {
@@ -621,6 +632,7 @@ mod tests {
             height: 4,
             linear: vec![Vec3::ZERO; 32],
             covered: vec![false; 32],
+            chart: vec![NO_CHART; 32],
         };
         image.linear[0] = Vec3::splat(10.0);
         image.covered[0] = true;
@@ -651,6 +663,7 @@ mod tests {
             height: 1,
             linear: lux.iter().map(|&e| colour * e).collect(),
             covered: vec![true; n],
+            chart: vec![0; n],
         };
         let worst = |back: Vec<f32>, upto: f32| {
             lux.iter()
