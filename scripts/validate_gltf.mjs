@@ -62,6 +62,32 @@ for (const f of files) {
 }
 if (missing) process.exit(2);
 
+// The JSON pointers ("/images/N") of the images a texture's KHR_texture_basisu names with
+// mimeType image/ktx2, in a .gltf or .glb file whose extensionsUsed lists the extension.
+async function ktx2ImagesOf(file) {
+  const out = new Set();
+  let json;
+  try {
+    const bytes = await readFile(file);
+    if (bytes.length >= 20 && bytes.toString('latin1', 0, 4) === 'glTF') {
+      const length = bytes.readUInt32LE(12);
+      json = JSON.parse(bytes.toString('utf8', 20, 20 + length));
+    } else {
+      json = JSON.parse(bytes.toString('utf8'));
+    }
+  } catch {
+    return out;
+  }
+  if (!(json.extensionsUsed || []).includes('KHR_texture_basisu')) return out;
+  for (const t of json.textures || []) {
+    const source = t.extensions?.KHR_texture_basisu?.source;
+    if (Number.isInteger(source) && json.images?.[source]?.mimeType === 'image/ktx2') {
+      out.add(`/images/${source}`);
+    }
+  }
+  return out;
+}
+
 let status = 0;
 for (const file of files) {
   const full = path.resolve(file);
@@ -90,8 +116,20 @@ for (const file of files) {
   }
 
   const is = report.issues;
-  console.log(`${file}: ${is.numErrors} errors, ${is.numWarnings} warnings, ${is.numInfos} infos`);
-  const shown = is.messages.filter((m) => m.severity <= 1);
+  // This validator (2.0.0-dev.3.10, the newest on npm) does not know KHR_texture_basisu: an
+  // image of mimeType image/ktx2 that the extension names gets VALUE_NOT_IN_LIST on its
+  // mimeType and IMAGE_UNRECOGNIZED_FORMAT. Those two, on those images only, are counted apart
+  // and not as warnings; the KTX2 files themselves are checked by tests/ktx2_output.rs (and
+  // by the Khronos `ktx validate` where one is installed: scripts/check_ktx2.sh).
+  const ktx2Images = await ktx2ImagesOf(full);
+  const unknownKtx2 = (m) =>
+    (m.code === 'VALUE_NOT_IN_LIST' || m.code === 'IMAGE_UNRECOGNIZED_FORMAT') &&
+    ktx2Images.has((m.pointer || '').replace(/\/mimeType$/, ''));
+  const excused = is.messages.filter((m) => m.severity === 1 && unknownKtx2(m)).length;
+  const warnings = is.numWarnings - excused;
+  console.log(`${file}: ${is.numErrors} errors, ${warnings} warnings, ${is.numInfos} infos` +
+    (excused ? ` (and ${excused} on KTX2 images, which this validator cannot read)` : ''));
+  const shown = is.messages.filter((m) => m.severity === 0 || (m.severity === 1 && !unknownKtx2(m)));
   for (const m of shown.slice(0, MAX_SHOWN)) {
     const where = m.pointer ? ` ${m.pointer}` : (m.offset !== undefined ? ` @${m.offset}` : '');
     console.log(`  ${SEVERITY[m.severity]} ${m.code}${where}: ${m.message}`);
@@ -100,8 +138,8 @@ for (const file of files) {
 
   if (is.numErrors > 0) {
     status = Math.max(status, 1);
-  } else if (maxWarnings !== null && is.numWarnings > maxWarnings) {
-    console.log(`  too many warnings: ${is.numWarnings} > --max-warnings ${maxWarnings}`);
+  } else if (maxWarnings !== null && warnings > maxWarnings) {
+    console.log(`  too many warnings: ${warnings} > --max-warnings ${maxWarnings}`);
     status = Math.max(status, 1);
   }
 }

@@ -21,6 +21,7 @@
 //! # Ok::<(), lumatlas::error::BakeDirError>(())
 //! ```
 
+use std::io::Write;
 use std::path::Path;
 use std::time::Instant;
 
@@ -73,6 +74,9 @@ pub fn bake_to_dir(
     // the closed loop may bake the atlases again, and then they replace the earlier ones.
     let mut thumbnails = Vec::new();
     let mut written = 0;
+    // Per atlas, its size and the bytes of its file as shipped (KTX2, else PNG), for the GPU
+    // memory; by atlas too, as the thumbnails.
+    let mut shipped: Vec<((u32, u32), u64)> = Vec::new();
     let mut sink = |id: AtlasId, atlas: &BakedAtlas| -> Result<(), BakeError> {
         written = written.max(id.0 + 1);
         if html {
@@ -82,6 +86,15 @@ pub fn bake_to_dir(
         let png = output.join(atlas_file("atlas", id, "png"));
         crate::write::write_png(&png, atlas.display, png_compression)
             .map_err(|e| write_failure(&png, e))?;
+        let mut bytes = std::fs::metadata(&png).map_or(0, |m| m.len());
+        if let Some(file) = atlas.ktx2 {
+            let ktx2 = output.join(atlas_file("atlas", id, "ktx2"));
+            crate::write::atomic_write(&ktx2, |w| w.write_all(file))
+                .map_err(|e| write_failure(&ktx2, e))?;
+            bytes = file.len() as u64;
+        }
+        shipped.truncate(id.0 as usize);
+        shipped.push((atlas.display.dimensions(), bytes));
         if hdr {
             let exr = output.join(atlas_file("atlas", id, "exr"));
             crate::raster::write_exr(&exr, atlas.image).map_err(|e| write_failure(&exr, e))?;
@@ -93,13 +106,29 @@ pub fn bake_to_dir(
     let atlases: Vec<String> = (0..baked.layout.atlases.len())
         .map(|i| atlas_file("atlas", AtlasId(i as u32), "png"))
         .collect();
+    let ktx2: Vec<String> = match settings.output.texture_format.codec() {
+        Some(_) => (0..baked.layout.atlases.len())
+            .map(|i| atlas_file("atlas", AtlasId(i as u32), "ktx2"))
+            .collect(),
+        None => Vec::new(),
+    };
+    let mut gpu_memory = crate::gpu_texture::GpuMemory {
+        format: settings.output.texture_format,
+        ..Default::default()
+    };
+    for &(size, bytes) in shipped.iter().take(baked.layout.atlases.len()) {
+        gpu_memory.add(size, bytes);
+    }
 
     let start = Instant::now();
     let mesh = &baked.mesh;
     crate::write::vrml::write(output, mesh, &atlases)?;
     let lightmap_report = match settings.output.gltf_mode {
         GltfMode::Unlit => {
-            let look = Look::Unlit { atlases: &atlases };
+            let look = Look::Unlit {
+                atlases: &atlases,
+                ktx2: &ktx2,
+            };
             crate::write::gltf::write(output, mesh, look, settings.output.glb)?;
             None
         }
@@ -121,6 +150,7 @@ pub fn bake_to_dir(
         .collect();
     let mut report = crate::report::build(input, &scene, &baked, &atlases, timings);
     report.triangles_out = mesh.triangle_count();
+    report.gpu_memory = gpu_memory;
     report.lightmap = lightmap_report;
     // report.html and its pictures before report.json, whose file list records them; the
     // report's live view finds the scenes in the list so far.
@@ -236,7 +266,11 @@ fn remove_atlases(
     written: u32,
 ) -> Result<(), BakeDirError> {
     for id in (count as u32..written).map(AtlasId) {
-        let mut names = vec![atlas_file(prefix, id, "png"), atlas_file(prefix, id, "exr")];
+        let mut names = vec![
+            atlas_file(prefix, id, "png"),
+            atlas_file(prefix, id, "exr"),
+            atlas_file(prefix, id, "ktx2"),
+        ];
         if prefix == "lightmap" {
             names.push(rgbe_file(id));
         }

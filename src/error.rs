@@ -289,6 +289,12 @@ pub enum BakeError {
     Budget(#[from] crate::layout::LayoutError),
     #[error("cannot write {path}: {message}")]
     Write { path: PathBuf, message: String },
+    /// Settings that contradict each other (the command line checks them first).
+    #[error("{0}")]
+    Settings(String),
+    /// An atlas could not be encoded as KTX2.
+    #[error("cannot encode atlas {atlas} as KTX2: {message}")]
+    Ktx2 { atlas: u32, message: String },
 }
 
 impl BakeError {

@@ -25,6 +25,7 @@ pub mod compress;
 pub mod error;
 pub mod fit;
 pub mod frame;
+pub mod gpu_texture;
 pub mod group;
 pub mod inspect;
 pub mod layout;
@@ -103,6 +104,8 @@ pub struct BakedAtlas<'a> {
     /// The tone-mapped 8-bit sRGB image its PNG holds (and the error was measured on).
     pub display: &'a image::RgbImage,
     pub tonemap: &'a tonemap::ToneMap,
+    /// Its KTX2 file, for `--texture-format ktx2-*` (the chart-aware mip chain, encoded).
+    pub ktx2: Option<&'a [u8]>,
 }
 
 /// Hears about a bake as it goes.
@@ -142,6 +145,15 @@ pub fn bake(
     observer: &dyn Observer,
     sink: &mut (dyn FnMut(AtlasId, &BakedAtlas) -> Result<(), BakeError> + Send),
 ) -> Result<Baked, BakeError> {
+    if settings.output.texture_format.codec().is_some()
+        && settings.output.gltf_mode != settings::GltfMode::Unlit
+    {
+        return Err(BakeError::Settings(
+            "KTX2 atlases are for the unlit glTF mode: a lightmap's shared-exponent texels do \
+             not survive block compression"
+                .into(),
+        ));
+    }
     let mut record = report::Recorder::start();
     // The mip-safe layout's gutters: every stage sees the padding the layout uses.
     let settings = &Settings {
@@ -436,17 +448,23 @@ fn pack_and_bake(
     let start = Instant::now();
     let built: Mutex<Option<(metrics::ErrorMeter, Duration)>> = Mutex::new(None);
     let mut lookups = Duration::ZERO;
-    let mut waiting: Vec<(u32, image::RgbImage)> = Vec::new();
-    let mut measure = |i: u32, display: image::RgbImage| {
+    // With each display image, the transcoded levels of its KTX2 file (if one is written).
+    type Shown = (u32, image::RgbImage, Option<Vec<image::RgbImage>>);
+    let mut waiting: Vec<Shown> = Vec::new();
+    let mut measure = |shown: Shown| {
         let mut built = built.lock().expect("no panic holds the meter");
         let looking = Instant::now();
         match built.as_mut() {
             Some((meter, _)) => {
-                for (j, d) in waiting.drain(..).chain([(i, display)]) {
-                    meter.atlas(j, &d);
+                for (j, d, t) in waiting.drain(..).chain([shown]) {
+                    let t = t.as_ref().map(|levels| metrics::Transcoded {
+                        target: "bc7",
+                        levels,
+                    });
+                    meter.atlas(j, &d, t.as_ref());
                 }
             }
-            None => waiting.push((i, display)),
+            None => waiting.push(shown),
         }
         lookups += looking.elapsed();
     };
@@ -464,14 +482,22 @@ fn pack_and_bake(
         );
         useful.push(image.useful());
         let display = raster::display_rgb8(&image, tonemap);
+        let ktx2 = (settings.output.texture_format.codec())
+            .map(|codec| gpu_texture::encode(&image, &display, tonemap, codec))
+            .transpose()
+            .map_err(|message| BakeError::Ktx2 {
+                atlas: i as u32,
+                message,
+            })?;
         let atlas = BakedAtlas {
             image: &image,
             display: &display,
             tonemap,
+            ktx2: ktx2.as_ref().map(|k| k.file.as_slice()),
         };
         sink(AtlasId(i as u32), &atlas)?;
         drop(image);
-        measure(i as u32, display);
+        measure((i as u32, display, ktx2.map(|k| k.transcoded)));
         Ok::<(), BakeError>(())
     };
     // Plain threads, not rayon::join, for the work beside the fits: measured on the 3M cabin, a
@@ -520,8 +546,12 @@ fn pack_and_bake(
         .expect("the meter is built once the join ends");
     // What finished before the meter was ready is measured now.
     let looking = Instant::now();
-    for (i, display) in waiting.drain(..) {
-        meter.atlas(i, &display);
+    for (i, display, transcoded) in waiting.drain(..) {
+        let t = (transcoded.as_ref()).map(|levels| metrics::Transcoded {
+            target: "bc7",
+            levels,
+        });
+        meter.atlas(i, &display, t.as_ref());
     }
     lookups += looking.elapsed();
     // The stages that ran beside the fits keep their own times, so the times still add up to

@@ -12,7 +12,9 @@ use lumatlas::error::ErrorKind;
 use lumatlas::scene::{LoadOptions, MemoryLimit, MissingIlluminance};
 use lumatlas::settings::SimplifySettings;
 use lumatlas::settings::{AllocationMethod, AllocationSettings, AtlasSettings, Packer};
-use lumatlas::settings::{GltfMode, LightmapEncoding, OutputSettings, PngCompression};
+use lumatlas::settings::{
+    GltfMode, LightmapEncoding, OutputSettings, PngCompression, TextureFormat,
+};
 use lumatlas::shading::Quantity;
 use lumatlas::tonemap::{Operator, TonemapSettings, White};
 use lumatlas::Settings;
@@ -128,6 +130,11 @@ struct BakeArgs {
     /// (zlib levels 6 and 9: up to a third smaller, 30 and 70 times slower to encode).
     #[arg(long, value_enum, default_value_t = PngCompression::Fast)]
     png_compression: PngCompression,
+    /// The glTF's atlas textures: png, or also KTX2 (KHR_texture_basisu, the PNG kept as the
+    /// fallback) with the chart-aware mip chain: ktx2-uastc (near-lossless) or ktx2-etc1s
+    /// (smallest files). Both take a quarter of RGBA8's GPU memory. Unlit mode only.
+    #[arg(long, value_enum, default_value_t = TextureFormat::Png)]
+    texture_format: TextureFormat,
     /// Largest geometric deviation of the simplified output mesh, metres (0: no simplification).
     #[arg(long, allow_negative_numbers = true, default_value_t = lumatlas::settings::DEFAULT_SIMPLIFY_ERROR_M)]
     simplify_error: f64,
@@ -187,6 +194,12 @@ impl BakeArgs {
             "must be a non-negative number of metres",
         )?;
         check_range("--min-size", self.min_size >= 1, "must be at least 1")?;
+        check_range(
+            "--texture-format",
+            self.texture_format == TextureFormat::Png || self.gltf_mode == GltfMode::Unlit,
+            "ktx2-* is for --gltf-mode unlit: a lightmap's shared-exponent texels do not survive \
+             block compression",
+        )?;
         check_range("--atlases", self.atlases >= 1, "must be at least 1")?;
         check_range(
             "--atlas-size",
@@ -252,6 +265,7 @@ impl BakeArgs {
                 gltf_mode: self.gltf_mode,
                 lightmap_encoding: self.lightmap_encoding,
                 png_compression: self.png_compression,
+                texture_format: self.texture_format,
                 no_html: self.no_html,
             },
         })

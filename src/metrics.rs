@@ -732,6 +732,24 @@ pub struct ErrorMeter {
     /// Summed squared channel errors and points of [`SUBSETS`] interleaved subsets of the
     /// probes (every chart's k-th probe goes to subset k mod SUBSETS), for the PSNR's interval.
     subsets: [(f64, usize); SUBSETS],
+    /// For GPU-compressed atlases: the same points on the texels a viewer transcodes them to.
+    transcoded: Option<TranscodedSums>,
+}
+
+/// The meter's sums over the transcoded texels of GPU-compressed atlases.
+#[derive(Clone, Debug, Default)]
+struct TranscodedSums {
+    squares: f64,
+    worst_channel: Vec<f32>,
+    /// Per mip level 1..: the file's own levels (chart-aware), as [`ErrorMeter::mip`].
+    mip: [MipSums; MIP_LEVELS_MEASURED],
+}
+
+/// An atlas as a viewer of a GPU-compressed file shows it: its levels (0, 1, …) transcoded
+/// to `target` and decoded back to 8-bit texels.
+pub struct Transcoded<'a> {
+    pub target: &'static str,
+    pub levels: &'a [image::RgbImage],
 }
 
 /// A chart whose simplified surface came nearer to another part of the input, whose
@@ -783,6 +801,7 @@ impl ErrorMeter {
             off_chart: (0.0, 0),
             mip: [MipSums::default(); MIP_LEVELS_MEASURED],
             subsets: [(0.0, 0); SUBSETS],
+            transcoded: None,
         }
     }
 
@@ -802,8 +821,14 @@ impl ErrorMeter {
             .map(|c| c.chart)
     }
 
-    /// Measures the probes that fall in atlas `atlas`, from its 8-bit display image.
-    pub fn atlas(&mut self, atlas: u32, display: &image::RgbImage) {
+    /// Measures the probes that fall in atlas `atlas`, from its 8-bit display image, and, for
+    /// a GPU-compressed atlas, from the texels a viewer transcodes it to.
+    pub fn atlas(
+        &mut self,
+        atlas: u32,
+        display: &image::RgbImage,
+        transcoded: Option<&Transcoded>,
+    ) {
         let (now, later): (Vec<ChartProbes>, _) = std::mem::take(&mut self.pending)
             .into_iter()
             .partition(|c| c.atlas == atlas);
@@ -854,6 +879,25 @@ impl ErrorMeter {
                 }
             }
         }
+        if let Some(transcoded) = transcoded {
+            let sums = self.transcoded.get_or_insert_with(Default::default);
+            let level0 = &transcoded.levels[0];
+            for c in &now {
+                for probe in &c.probes {
+                    let diff = lookup(level0, probe.uv) - probe.reference;
+                    sums.squares += diff.length_squared() as f64;
+                    sums.worst_channel.push(diff.abs().max_element());
+                }
+                for probe in &c.mip {
+                    let at0 = lookup(level0, probe.uv) - probe.reference0;
+                    let levels = transcoded.levels[1..].iter();
+                    for (k, (mip, sums)) in levels.zip(&mut sums.mip).enumerate() {
+                        let diff = lookup(mip, probe.uv) - probe.reference[k];
+                        sums.add(diff, at0, probe.border & (1 << k) != 0);
+                    }
+                }
+            }
+        }
         if self.heat.len() <= atlas as usize {
             self.heat.resize(atlas as usize + 1, HeatMap::new(1, 1));
         }
@@ -891,14 +935,7 @@ impl ErrorMeter {
             0.0
         };
         // A selection per percentile instead of sorting a million values.
-        let mut percentile = |p: f64| -> f64 {
-            if n == 0 {
-                0.0
-            } else {
-                let k = ((p * n as f64).ceil() as usize).clamp(1, n) - 1;
-                *worst_channel.select_nth_unstable_by(k, f32::total_cmp).1 as f64
-            }
-        };
+        let mut percentile = |p: f64| percentile_of(&mut worst_channel, p);
         let per_chart: Vec<ChartError> = (self.per_chart.iter())
             .map(|&(squares, points, max, off)| ChartError {
                 mse: squares / (3 * points.max(1)) as f64,
@@ -937,6 +974,19 @@ impl ErrorMeter {
                 }
             })
             .collect();
+        let transcoded = self.transcoded.map(|mut t| {
+            let n = t.worst_channel.len();
+            TranscodedError {
+                target: "bc7",
+                psnr_db: psnr_of(t.squares / (3 * n.max(1)) as f64),
+                p99: percentile_of(&mut t.worst_channel, 0.99),
+                p999: percentile_of(&mut t.worst_channel, 0.999),
+                max: percentile_of(&mut t.worst_channel, 1.0),
+                mip_levels: (t.mip.iter().enumerate())
+                    .map(|(k, sums)| sums.report(k as u32 + 1))
+                    .collect(),
+            }
+        });
         ErrorReport {
             samples: n,
             rmse,
@@ -964,10 +1014,37 @@ impl ErrorMeter {
             mip_levels: (self.mip.iter().enumerate())
                 .map(|(k, sums)| sums.report(k as u32 + 1))
                 .collect(),
+            transcoded,
             heat_maps: self.heat,
             charts: per_chart,
         }
     }
+}
+
+/// The error of GPU-compressed atlases as a viewer shows them (report.json
+/// `error.transcoded`): the same points as `error`, on the texels of each KTX2 file transcoded
+/// to `target` (BC7: what three.js picks on desktop GPUs for both codecs) and decoded.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct TranscodedError {
+    pub target: &'static str,
+    /// dB, as `error.psnr`.
+    pub psnr_db: f64,
+    /// Of each point's largest channel error, display levels.
+    pub p99: f64,
+    pub p999: f64,
+    pub max: f64,
+    /// Per level 1..=4 of the file's own (chart-aware) mip chain, as `error.mip_levels`.
+    pub mip_levels: Vec<MipLevelError>,
+}
+
+/// The `p` quantile of `values` (a selection, not a sort; 0 when empty).
+fn percentile_of(values: &mut [f32], p: f64) -> f64 {
+    let n = values.len();
+    if n == 0 {
+        return 0.0;
+    }
+    let k = ((p * n as f64).ceil() as usize).clamp(1, n) - 1;
+    *values.select_nth_unstable_by(k, f32::total_cmp).1 as f64
 }
 
 /// The 95 % interval of the PSNR from the subsets' mean squared errors.
@@ -1030,6 +1107,10 @@ pub struct ErrorReport {
     pub worst_charts: Vec<WorstChart>,
     /// Per mip level 1..=4, the error a viewer's mipmaps show.
     pub mip_levels: Vec<MipLevelError>,
+    /// For `--texture-format ktx2-*`: the error of the texels a viewer transcodes the KTX2
+    /// atlases to (absent for PNG).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub transcoded: Option<TranscodedError>,
     /// Per atlas, where its error is (for report.html; not in report.json).
     #[serde(skip)]
     pub heat_maps: Vec<HeatMap>,
@@ -1350,7 +1431,7 @@ mod tests {
         let on = (scene, &index);
         let mut meter = ErrorMeter::new(on, &baked.charts, &mesh, placing, &baked.tonemap, what);
         for (a, display) in displays.iter().enumerate() {
-            meter.atlas(a as u32, display);
+            meter.atlas(a as u32, display, None);
         }
         (baked.error, meter.finish(scene, &baked.charts))
     }

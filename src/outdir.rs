@@ -252,6 +252,7 @@ fn is_output_name(name: &str) -> bool {
     };
     numbered("atlas_", ".png")
         || numbered("atlas_", ".exr")
+        || numbered("atlas_", ".ktx2")
         || numbered("lightmap_", ".png")
         || numbered("lightmap_", ".exr")
         || numbered("lightmap_", "_rgbe.png")
@@ -414,6 +415,7 @@ mod tests {
         for name in [
             "atlas_00.png",
             "atlas_12.exr",
+            "atlas_12.ktx2",
             "lightmap_03.png",
             "lightmap_03.exr",
             "lightmap_03_rgbe.png",

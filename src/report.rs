@@ -93,6 +93,8 @@ pub struct Report {
     pub atlases: Vec<AtlasReport>,
     /// The measured error of the bake (see `metrics`).
     pub error: crate::metrics::ErrorReport,
+    /// The atlases' GPU memory, as RGBA8 and as shipped (`--texture-format`).
+    pub gpu_memory: crate::gpu_texture::GpuMemory,
     /// Present with `--gltf-mode lightmap`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lightmap: Option<LightmapReport>,
@@ -166,6 +168,7 @@ pub fn build(
         triangles_in: scene.triangles.len(),
         vertices_in: scene.vertices.len(),
         triangles_out: 0,
+        gpu_memory: Default::default(),
         lightmap: None,
         error: baked.error.clone(),
         charts: baked.charts.len(),

@@ -175,6 +175,42 @@ pub enum LightmapEncoding {
     Linear,
 }
 
+/// The glTF output's atlas textures (`--texture-format`). The PNG atlases are written in every
+/// case: VRML97 reads them, and a KTX2 texture names its PNG as the fallback `source`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TextureFormat {
+    /// PNG only: viewers hold it as RGBA8 on the GPU and build their own mipmaps.
+    #[default]
+    Png,
+    /// Also `atlas_NN.ktx2`, UASTC (Zstandard-supercompressed) with the chart-aware mip chain
+    /// (`KHR_texture_basisu`): a quarter of RGBA8's GPU memory, near-lossless.
+    Ktx2Uastc,
+    /// Also `atlas_NN.ktx2`, ETC1S (BasisLZ): the smallest files, a quarter of RGBA8's GPU
+    /// memory (as BC7) or an eighth (as ETC1), visibly lossy.
+    Ktx2Etc1s,
+}
+
+impl TextureFormat {
+    /// The command line's (and report.json's) name.
+    pub fn name(self) -> &'static str {
+        match self {
+            TextureFormat::Png => "png",
+            TextureFormat::Ktx2Uastc => "ktx2-uastc",
+            TextureFormat::Ktx2Etc1s => "ktx2-etc1s",
+        }
+    }
+
+    /// The Basis Universal codec of a KTX2 format.
+    pub fn codec(self) -> Option<lumatlas_basis::Codec> {
+        match self {
+            TextureFormat::Png => None,
+            TextureFormat::Ktx2Uastc => Some(lumatlas_basis::Codec::Uastc),
+            TextureFormat::Ktx2Etc1s => Some(lumatlas_basis::Codec::Etc1s),
+        }
+    }
+}
+
 /// What is written besides the PNG atlases.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct OutputSettings {
@@ -189,6 +225,8 @@ pub struct OutputSettings {
     pub lightmap_encoding: LightmapEncoding,
     /// Of the atlases, the lightmap atlases and the exported textures. Default: fast.
     pub png_compression: PngCompression,
+    /// Of the glTF's atlas textures (unlit mode only). Default: png.
+    pub texture_format: TextureFormat,
     /// Leave out `report.html` and its pictures. Default: false (they are written).
     pub no_html: bool,
 }

@@ -112,7 +112,10 @@ fn gltf(mesh: &OutputMesh, name: &str) -> String {
     lumatlas::write::gltf::write(
         &dir,
         mesh,
-        lumatlas::write::gltf::Look::Unlit { atlases: &images() },
+        lumatlas::write::gltf::Look::Unlit {
+            atlases: &images(),
+            ktx2: &[],
+        },
         false,
     )
     .unwrap();
@@ -193,7 +196,10 @@ fn glb_holds_the_same_document_with_the_buffer_inside() {
     lumatlas::write::gltf::write(
         &dir,
         &two_charts(),
-        lumatlas::write::gltf::Look::Unlit { atlases: &images() },
+        lumatlas::write::gltf::Look::Unlit {
+            atlases: &images(),
+            ktx2: &[],
+        },
         true,
     )
     .unwrap();

@@ -25,8 +25,12 @@ use crate::write::{atomic_write, WriteError};
 #[derive(Clone, Copy, Debug)]
 pub enum Look<'a> {
     /// `--gltf-mode unlit`: `KHR_materials_unlit`, the atlas (`atlases[atlas]` names its file) as
-    /// base colour texture.
-    Unlit { atlases: &'a [String] },
+    /// base colour texture; with its KTX2 file `ktx2[atlas]` (when `ktx2` is not empty)
+    /// through `KHR_texture_basisu`, the PNG its fallback `source`.
+    Unlit {
+        atlases: &'a [String],
+        ktx2: &'a [String],
+    },
     /// `--gltf-mode lightmap`: each part's input material with its base colour texture
     /// (`textures[texture]` names the exported file) on TEXCOORD_0, and the illuminance atlas
     /// (`lightmaps[atlas]`) on TEXCOORD_1 through `MOZ_lightmap` with `intensity`; its
@@ -45,6 +49,9 @@ pub enum Look<'a> {
 /// convention"): `{ "source": image }`, an RGBA PNG of RGBE texels, read instead of the
 /// texture's own 8-bit linear `source` by loaders that know it.
 const RGBE: &str = "LUMATLAS_texture_rgbe";
+
+/// The texture extension naming a KTX2 / Basis Universal image (`{ "source": image }`).
+const BASISU: &str = "KHR_texture_basisu";
 
 /// Near plane of the cameras written, metres: 1 cm sees a wall from a step away without
 /// clipping it, and keeps depth precision over a building.
@@ -84,6 +91,9 @@ pub fn document(mesh: &OutputMesh, look: Look, bin_uri: Option<&str>) -> (json::
             ..Default::default()
         },
         extensions_used: match look {
+            Look::Unlit { ktx2, .. } if !ktx2.is_empty() => {
+                vec![BASISU.to_string(), "KHR_materials_unlit".to_string()]
+            }
             Look::Unlit { .. } => vec!["KHR_materials_unlit".to_string()],
             Look::Lightmap { rgbe, .. } if !rgbe.is_empty() => {
                 vec![RGBE.to_string(), "MOZ_lightmap".to_string()]
@@ -104,6 +114,18 @@ pub fn document(mesh: &OutputMesh, look: Look, bin_uri: Option<&str>) -> (json::
         json::texture::WrappingMode::ClampToEdge,
         json::texture::WrappingMode::ClampToEdge,
     ));
+    // A KTX2 atlas carries its chart-aware mip chain: viewers should use it (and a viewer
+    // on the PNG fallback builds mipmaps, safe to the layout's levels).
+    let mipmapped = match look {
+        Look::Unlit { ktx2, .. } if !ktx2.is_empty() => root.push(json::texture::Sampler {
+            min_filter: Some(Valid(json::texture::MinFilter::LinearMipmapLinear)),
+            ..sampler(
+                json::texture::WrappingMode::ClampToEdge,
+                json::texture::WrappingMode::ClampToEdge,
+            )
+        }),
+        _ => clamped,
+    };
     // Textures by file, made on first use.
     let mut textures: BTreeMap<String, json::Index<json::Texture>> = BTreeMap::new();
     let mut texture =
@@ -135,8 +157,12 @@ pub fn document(mesh: &OutputMesh, look: Look, bin_uri: Option<&str>) -> (json::
     let mut nodes = Vec::new();
     for part in &mesh.parts {
         let material = match look {
-            Look::Unlit { atlases } => {
-                let atlas = texture(&mut root, &atlases[part.atlas.0 as usize], clamped);
+            Look::Unlit { atlases, ktx2 } => {
+                let a = part.atlas.0 as usize;
+                let atlas = texture(&mut root, &atlases[a], mipmapped);
+                if let Some(file) = ktx2.get(a) {
+                    add_source(&mut root, atlas, BASISU, file, "image/ktx2");
+                }
                 root.push(json::Material {
                     name: Some(format!(
                         "atlas_{:02}{}",
@@ -179,23 +205,7 @@ pub fn document(mesh: &OutputMesh, look: Look, bin_uri: Option<&str>) -> (json::
                 let atlas = part.atlas.0 as usize;
                 let lightmap = texture(&mut root, &lightmaps[atlas], clamped);
                 if let Some(twin) = rgbe.get(atlas) {
-                    if root.textures[lightmap.value()].extensions.is_none() {
-                        let image = root.push(json::Image {
-                            buffer_view: None,
-                            mime_type: Some(json::image::MimeType("image/png".to_string())),
-                            name: None,
-                            uri: Some(twin.clone()),
-                            extensions: None,
-                            extras: Default::default(),
-                        });
-                        let mut others = serde_json::Map::new();
-                        others.insert(
-                            RGBE.to_string(),
-                            serde_json::json!({ "source": image.value() }),
-                        );
-                        root.textures[lightmap.value()].extensions =
-                            Some(json::extensions::texture::Texture { others });
-                    }
+                    add_source(&mut root, lightmap, RGBE, twin, "image/png");
                 }
                 let mut others = serde_json::Map::new();
                 others.insert(
@@ -360,6 +370,35 @@ pub fn document(mesh: &OutputMesh, look: Look, bin_uri: Option<&str>) -> (json::
     });
     root.scene = Some(scene);
     (root, bin)
+}
+
+/// Gives `texture` (once: a texture shared by parts gets it from the first) a second image,
+/// `uri` of `mime`, through the texture extension `extension` (`{ "source": image }`), read
+/// instead of its own `source` by loaders that know the extension.
+fn add_source(
+    root: &mut json::Root,
+    texture: json::Index<json::Texture>,
+    extension: &str,
+    uri: &str,
+    mime: &str,
+) {
+    if root.textures[texture.value()].extensions.is_some() {
+        return;
+    }
+    let image = root.push(json::Image {
+        buffer_view: None,
+        mime_type: Some(json::image::MimeType(mime.to_string())),
+        name: None,
+        uri: Some(uri.to_string()),
+        extensions: None,
+        extras: Default::default(),
+    });
+    let mut others = serde_json::Map::new();
+    others.insert(
+        extension.to_string(),
+        serde_json::json!({ "source": image.value() }),
+    );
+    root.textures[texture.value()].extensions = Some(json::extensions::texture::Texture { others });
 }
 
 fn sampler(

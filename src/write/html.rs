@@ -171,27 +171,58 @@ pub fn write_to(w: &mut impl Write, report: &Report, settings: &Settings) -> std
     if let Some(closed) = &report.closed_loop {
         row(w, "closed loop", escape(&closed.summary()))?;
     }
-    if !e.mip_levels.is_empty() {
-        // Interior against border points per level: a border far under the interior is a
-        // viewer's mipmaps averaging a chart with its neighbour.
-        let levels: Vec<String> = (e.mip_levels.iter())
+    // Interior against border points per level: a border far under the interior is a viewer's
+    // mipmaps averaging a chart with its neighbour.
+    let per_level = |levels: &[crate::metrics::MipLevelError]| -> String {
+        (levels.iter())
             .map(|m| {
                 format!(
                     "{}: {:.1} / {:.1}",
                     m.level, m.interior_psnr_db, m.border_psnr_db
                 )
             })
-            .collect();
+            .collect::<Vec<_>>()
+            .join("; ")
+    };
+    if !e.mip_levels.is_empty() {
         row(
             w,
             "mip levels",
             format!(
                 "PSNR inside / at chart borders, dB (safe up to level {}): {}",
                 settings.atlas.mip_levels,
-                levels.join("; ")
+                per_level(&e.mip_levels)
             ),
         )?;
     }
+    if let Some(t) = &e.transcoded {
+        row(
+            w,
+            "KTX2",
+            format!(
+                "{}, as a viewer transcodes it to {}: PSNR {:.1} dB, p99.9 {:.1}, max {:.0}                  display levels; its own mip chain, inside / at chart borders, dB: {}",
+                report.gpu_memory.format.name(),
+                t.target.to_uppercase(),
+                t.psnr_db,
+                t.p999,
+                t.max,
+                per_level(&t.mip_levels)
+            ),
+        )?;
+    }
+    let mib = |bytes: u64| bytes as f64 / (1024.0 * 1024.0);
+    let memory = &report.gpu_memory;
+    row(
+        w,
+        "GPU memory",
+        format!(
+            "{:.1} MiB as RGBA8, {:.1} MiB as shipped ({}), with full mip chains; files {:.1} MiB",
+            mib(memory.rgba8_bytes),
+            mib(memory.shipped_bytes),
+            memory.shipped_as.to_uppercase(),
+            mib(memory.file_bytes)
+        ),
+    )?;
     row(
         w,
         "triangles",
