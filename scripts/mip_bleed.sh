@@ -10,8 +10,12 @@
 # it gets the mip level looked up under every pixel. A pixel bleeds where the render and the
 # reference differ by more than 6 levels; the bake bleeds when more than 20 pixels do at lookups
 # up to mip level L (--max-level, default 4; "all" for every level), at either size.
-# Usage: scripts/mip_bleed.sh OUTDIR [--expect-bleeding] [--max-level L|all] [--keep DIR]
+# Usage: scripts/mip_bleed.sh OUTDIR [--browser view3dscene|x_ite] [--expect-bleeding]
+#                              [--max-level L|all] [--keep DIR]
 #   OUTDIR            a bake's folder with scene.wrl and its atlases
+#   --browser B       the VRML browser that renders: view3dscene (default; scripts/render_vrml.sh)
+#                     or X_ITE in headless Chromium (scripts/x_ite_render.mjs, the copy the
+#                     report's live view uses)
 #   --expect-bleeding exit 0 only when bleeding is found (the test that the detector can fail)
 #   --max-level L     count bleeding at lookups of mip level <= L only (default 4: a pixel that
 #                     spans fewer than 16 texels); "all": at any level
@@ -22,16 +26,21 @@
 # Thresholds and what they measure on the room's bakes: scripts/mip_bleed.py.
 set -euo pipefail
 usage() {
-  echo "usage: $0 OUTDIR [--expect-bleeding] [--max-level L|all] [--keep DIR]" >&2
+  echo "usage: $0 OUTDIR [--browser view3dscene|x_ite] [--expect-bleeding] [--max-level L|all] [--keep DIR]" >&2
   exit 2
 }
 [ $# -ge 1 ] || usage
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 outdir="$1"
 shift
-expect=() level=(--max-level 4) keep=""
+expect=() level=(--max-level 4) keep="" browser=view3dscene
 while [ $# -gt 0 ]; do
   case "$1" in
+    --browser)
+      [ $# -ge 2 ] && { [ "$2" = view3dscene ] || [ "$2" = x_ite ]; } || usage
+      browser="$2"
+      shift
+      ;;
     --expect-bleeding) expect=(--expect-bleeding) ;;
     --max-level)
       [ $# -ge 2 ] || usage
@@ -52,6 +61,18 @@ if [ ! -f "$outdir/scene.wrl" ]; then
   exit 2
 fi
 python="$("$ROOT/scripts/python_env.sh")"
+if [ "$browser" = x_ite ]; then
+  . "$ROOT/scripts/install.sh"
+  browser_install mip_bleed || exit 2
+fi
+# render DIR OUT.png FILE SIZE: FILE of DIR as the browser shows it at SIZE.
+render() {
+  if [ "$browser" = x_ite ]; then
+    timeout 300 node "$ROOT/scripts/x_ite_render.mjs" "$1" "$3" "$2" "$4"
+  else
+    RENDER_VRML_GEOMETRY="$4" "$ROOT/scripts/render_vrml.sh" "$1" "$2" "$3" >/dev/null
+  fi
+}
 if [ -n "$keep" ]; then
   mkdir -p "$keep"
   work="$(cd "$keep" && pwd)"
@@ -67,13 +88,10 @@ status=0
 [ -n "$keep" ] || echo "mip_bleed: (the pictures are removed at the end; --keep DIR keeps them)"
 for size in 1280x960 320x240; do
   start=$SECONDS
-  RENDER_VRML_GEOMETRY="$size" "$ROOT/scripts/render_vrml.sh" "$outdir" \
-    "$work/render_$size.png" >/dev/null
-  RENDER_VRML_GEOMETRY="$size" "$ROOT/scripts/render_vrml.sh" "$work/reference" \
-    "$work/reference_$size.png" >/dev/null
-  RENDER_VRML_GEOMETRY="$size" "$ROOT/scripts/render_vrml.sh" "$work/reference" \
-    "$work/texels_$size.png" texels.wrl >/dev/null
-  echo "mip_bleed: $size: three renders in $((SECONDS - start)) s"
+  render "$outdir" "$work/render_$size.png" scene.wrl "$size"
+  render "$work/reference" "$work/reference_$size.png" scene.wrl "$size"
+  render "$work/reference" "$work/texels_$size.png" texels.wrl "$size"
+  echo "mip_bleed: $size: three $browser renders in $((SECONDS - start)) s"
   # Exit 1: bleeding found (none found with --expect-bleeding); 2: an error. Each size on its own.
   rc=0
   "$python" "$ROOT/scripts/mip_bleed.py" judge "$work/render_$size.png" \

@@ -469,6 +469,8 @@ fn pack_and_bake(
         lookups += looking.elapsed();
     };
     let mut useful = Vec::with_capacity(layout.atlases.len());
+    // KTX2 encoding (the chart-aware chain, the encoder, the transcode back) has its own time.
+    let mut encoding = Duration::ZERO;
     observer.begin(
         "bake",
         layout.atlases.iter().map(|a| a.charts.len() as u64).sum(),
@@ -482,6 +484,7 @@ fn pack_and_bake(
         );
         useful.push(image.useful());
         let display = raster::display_rgb8(&image, tonemap);
+        let encoding_start = Instant::now();
         let ktx2 = (settings.output.texture_format.codec())
             .map(|codec| gpu_texture::encode(&image, &display, tonemap, codec))
             .transpose()
@@ -489,6 +492,7 @@ fn pack_and_bake(
                 atlas: i as u32,
                 message,
             })?;
+        encoding += encoding_start.elapsed();
         let atlas = BakedAtlas {
             image: &image,
             display: &display,
@@ -557,8 +561,11 @@ fn pack_and_bake(
     // The stages that ran beside the fits keep their own times, so the times still add up to
     // the whole run's.
     let beside = Duration::from_secs_f64(mesh_s) + placing;
-    let s = (start.elapsed().saturating_sub(lookups + beside)).as_secs_f64();
+    let s = (start.elapsed().saturating_sub(lookups + beside + encoding)).as_secs_f64();
     record.time("bake", s);
+    if settings.output.texture_format.codec().is_some() {
+        record.time("ktx2", encoding.as_secs_f64());
+    }
     record.peak("bake");
     observer.stage(&format!(
         "output mesh: {} triangles, simplified from {full}, {:.2} mm off the input at most \
