@@ -80,6 +80,13 @@ pub enum EncodeError {
     Container(String),
 }
 
+/// The UASTC pack level: 1, "faster". Measured on the room's six atlases (five of 2048²;
+/// `lumatlas bake samples/room.glb -o OUT --texture-format ktx2-uastc`, PSNR as transcoded to
+/// BC7 against the PNG's 57.73 dB; one atlas's encoding time alone in brackets, 2048², 2 cores):
+/// level 0 53.36 dB (2.5 s), level 1 53.95 dB (7.2 s), level 2, the encoder's default,
+/// 54.35 dB (27.8 s). Level 1 keeps most of level 2's quality at a quarter of its time.
+pub const UASTC_LEVEL: u32 = 1;
+
 /// The largest side [`encode`] takes (the KTX2 reader of lumatlas refuses larger ones too).
 pub const MAX_SIDE: u32 = 16384;
 
@@ -105,7 +112,14 @@ pub fn encode(
         }
         Codec::Uastc => {
             params.set_basis_format(BasisTextureFormat::UASTC4x4);
-            params.set_uastc_quality_level(basis_universal::UASTC_QUALITY_DEFAULT);
+            // SAFETY: `params.0` is the live parameter object `params` owns; the flags are the
+            // level alone (the crate's own setter ORs it into the default level).
+            unsafe {
+                basis_universal_sys::compressor_params_set_pack_uastc_flags(
+                    params.0,
+                    UASTC_LEVEL as i32,
+                );
+            }
         }
     }
     params.set_color_space(match transfer {
