@@ -36,10 +36,12 @@ pub fn encode(
         ));
     }
     let count = lumatlas_basis::full_chain_levels(w, h);
-    let levels: Vec<image::RgbImage> = crate::atlas_mips::chain(image, count - 1)
-        .iter()
-        .map(|level| crate::raster::display_rgb8(level, tonemap))
-        .collect();
+    let shown = crate::tonemap::Tabulated::new(tonemap);
+    let levels: Vec<image::RgbImage> =
+        crate::atlas_mips::chain(image, |v| shown.display(v), count - 1)
+            .iter()
+            .map(|level| level.rgb8())
+            .collect();
     let chain: Vec<Level> = std::iter::once(display)
         .chain(&levels)
         .map(|l| Level {

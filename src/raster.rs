@@ -46,8 +46,10 @@ pub struct AtlasImage {
     pub linear: Vec<Vec3>,
     /// Texels a chart triangle covers (before dilation).
     pub covered: Vec<bool>,
-    /// Per texel, the chart (index into the bake's charts) whose covered texel it is;
-    /// [`NO_CHART`] where no chart covers it. The chart-aware mip chain averages by it.
+    /// Per texel, the chart (index into the bake's charts) whose value it holds: the texels its
+    /// fit wrote (covered, and its continuation past its border) and, in a mip-safe layout, the
+    /// rest of its grid blocks; [`NO_CHART`] where only the final dilation reached (between
+    /// charts, free atlas space). The chart-aware mip chain averages by it.
     pub chart: Vec<u32>,
 }
 
@@ -192,7 +194,6 @@ pub fn assemble(
         chart: vec![NO_CHART; w * h],
     };
     let mut filled = vec![false; w * h];
-    let mut owner = vec![NO_OWNER; if block > 1 { w * h } else { 0 }];
     for (i, fit) in fitted.0 {
         let placed = &layout.charts[i];
         // The atlas texel of the fit's texel (0, 0), and the atlas steps of one texel along
@@ -214,27 +215,28 @@ pub fn assemble(
                     let i = first + y * down + x * along;
                     image.linear[i] = fit.values[k];
                     image.covered[i] = fit.covered[k];
-                    if fit.covered[k] {
-                        image.chart[i] = placed.chart as u32;
-                    }
+                    image.chart[i] = placed.chart as u32;
                     filled[i] = true;
-                    if let Some(o) = owner.get_mut(i) {
-                        *o = placed.chart as u32;
-                    }
                 }
             }
         }
     }
     if block > 1 {
-        let owners = block_owners(&image, &filled, &owner, block);
+        let owners = block_owners(&image, &filled, &image.chart, block);
         filled = dilate_within(&mut image, filled, Some(&owners));
+        // What the dilation within a chart's blocks filled is that chart's continuation too.
+        for ((chart, &f), &o) in image.chart.iter_mut().zip(&filled).zip(&owners) {
+            if f && *chart == NO_CHART {
+                *chart = o;
+            }
+        }
     }
     dilate(&mut image, filled);
     image
 }
 
 /// No chart (or two: the xatlas packer does not keep to the grid).
-const NO_OWNER: u32 = u32::MAX;
+const NO_OWNER: u32 = NO_CHART;
 
 /// Per texel, the chart whose written texels fall in its grid block, or [`NO_OWNER`].
 fn block_owners(image: &AtlasImage, filled: &[bool], owner: &[u32], block: u32) -> Vec<u32> {
