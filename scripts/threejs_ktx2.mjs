@@ -10,18 +10,15 @@
 // Judging them is scripts/check_ktx2_render.py's job.
 // Usage: node scripts/threejs_ktx2.mjs PNG_OUTDIR KTX2_OUTDIR OUT
 // Environment: BROWSER_PREFIX (puppeteer-core), THREE_PREFIX (three), CHROMIUM.
-import { createReadStream, existsSync, mkdirSync, statSync, writeFileSync } from "node:fs";
-import { createServer } from "node:http";
-import { createRequire } from "node:module";
-import { extname, join, normalize, resolve } from "node:path";
+import { existsSync, mkdirSync, writeFileSync } from "node:fs";
+import { join, resolve } from "node:path";
+import { launchChromium, servePage } from "./page_server.mjs";
 
 const [pngDir, ktx2Dir, out] = process.argv.slice(2);
 if (!out) {
   console.error("usage: node scripts/threejs_ktx2.mjs PNG_OUTDIR KTX2_OUTDIR OUT");
   process.exit(2);
 }
-const require = createRequire(resolve(process.env.BROWSER_PREFIX, "node_modules", "x.js"));
-const puppeteer = require("puppeteer-core");
 const threeDir = resolve(process.env.THREE_PREFIX, "node_modules", "three");
 mkdirSync(out, { recursive: true });
 const WIDTH = 1024;
@@ -87,35 +84,8 @@ window.ready = true;
 
 // Everything the page asks for, from the two bakes, three.js and the plugin's folder.
 const roots = { "/png/": pngDir, "/ktx2/": ktx2Dir, "/three/": threeDir };
-const types = { ".js": "text/javascript", ".png": "image/png", ".gltf": "model/gltf+json",
-  ".bin": "application/octet-stream", ".glb": "model/gltf-binary",
-  ".ktx2": "image/ktx2", ".wasm": "application/wasm" };
-const server = createServer((request, response) => {
-  const path = decodeURIComponent(new URL(request.url, "http://x").pathname);
-  if (path === "/") {
-    response.writeHead(200, { "content-type": "text/html" });
-    return response.end(page);
-  }
-  for (const [prefix, root] of Object.entries(roots)) {
-    if (!path.startsWith(prefix)) continue;
-    const file = normalize(join(root, path.slice(prefix.length)));
-    if (file.startsWith(resolve(root)) && existsSync(file) && statSync(file).isFile()) {
-      response.writeHead(200, { "content-type": types[extname(file)] || "application/octet-stream" });
-      return createReadStream(file).pipe(response);
-    }
-  }
-  response.writeHead(404);
-  response.end();
-});
-await new Promise(r => server.listen(0, "127.0.0.1", r));
-const base = `http://127.0.0.1:${server.address().port}`;
-
-const browser = await puppeteer.launch({
-  executablePath: process.env.CHROMIUM || "/usr/bin/chromium",
-  headless: true,
-  // No GPU here: WebGL runs on SwiftShader, which Chromium only allows when asked.
-  args: ["--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader"],
-});
+const { base, server } = await servePage(page, roots);
+const browser = await launchChromium();
 const result = { console: [], cameras: [], textures: [] };
 try {
   const tab = await browser.newPage();

@@ -11,11 +11,10 @@
 // Judging them is scripts/check_three.py's job, so that a banding bake can be shown to fail.
 // Usage: node scripts/threejs_lightmap.mjs UNLIT_OUTDIR LIGHTMAP_OUTDIR OUT
 // Environment: BROWSER_PREFIX (puppeteer-core), THREE_PREFIX (three), CHROMIUM.
-import { createReadStream, existsSync, mkdirSync, statSync, writeFileSync } from "node:fs";
-import { createServer } from "node:http";
-import { createRequire } from "node:module";
-import { dirname, extname, join, normalize, resolve } from "node:path";
+import { existsSync, mkdirSync, writeFileSync } from "node:fs";
+import { dirname, join, resolve } from "node:path";
 import { fileURLToPath } from "node:url";
+import { launchChromium, servePage } from "./page_server.mjs";
 
 const [unlitDir, lightmapDir, out] = process.argv.slice(2);
 if (!out) {
@@ -23,8 +22,6 @@ if (!out) {
   process.exit(2);
 }
 const here = dirname(fileURLToPath(import.meta.url));
-const require = createRequire(resolve(process.env.BROWSER_PREFIX, "node_modules", "x.js"));
-const puppeteer = require("puppeteer-core");
 const threeDir = resolve(process.env.THREE_PREFIX, "node_modules", "three");
 mkdirSync(out, { recursive: true });
 const WIDTH = 1024;
@@ -79,34 +76,8 @@ window.ready = true;
 // Everything the page asks for, from the two bakes, three.js and the plugin's folder.
 const roots = { "/unlit/": unlitDir, "/lightmap/": lightmapDir, "/three/": threeDir,
   "/plugin/": join(here, "threejs") };
-const types = { ".js": "text/javascript", ".png": "image/png", ".gltf": "model/gltf+json",
-  ".bin": "application/octet-stream", ".glb": "model/gltf-binary" };
-const server = createServer((request, response) => {
-  const path = decodeURIComponent(new URL(request.url, "http://x").pathname);
-  if (path === "/") {
-    response.writeHead(200, { "content-type": "text/html" });
-    return response.end(page);
-  }
-  for (const [prefix, root] of Object.entries(roots)) {
-    if (!path.startsWith(prefix)) continue;
-    const file = normalize(join(root, path.slice(prefix.length)));
-    if (file.startsWith(resolve(root)) && existsSync(file) && statSync(file).isFile()) {
-      response.writeHead(200, { "content-type": types[extname(file)] || "application/octet-stream" });
-      return createReadStream(file).pipe(response);
-    }
-  }
-  response.writeHead(404);
-  response.end();
-});
-await new Promise(r => server.listen(0, "127.0.0.1", r));
-const base = `http://127.0.0.1:${server.address().port}`;
-
-const browser = await puppeteer.launch({
-  executablePath: process.env.CHROMIUM || "/usr/bin/chromium",
-  headless: true,
-  // No GPU here: WebGL runs on SwiftShader, which Chromium only allows when asked.
-  args: ["--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader"],
-});
+const { base, server } = await servePage(page, roots);
+const browser = await launchChromium();
 const result = { console: [], cameras: [] };
 try {
   const tab = await browser.newPage();

@@ -5,11 +5,10 @@
 // scripts/mip_bleed.sh --browser x_ite.
 // Usage: node scripts/x_ite_render.mjs DIR FILE OUT.png WIDTHxHEIGHT
 // Environment: BROWSER_PREFIX (puppeteer-core), CHROMIUM (default /usr/bin/chromium).
-import { createReadStream, existsSync, statSync, writeFileSync } from "node:fs";
-import { createServer } from "node:http";
-import { createRequire } from "node:module";
-import { dirname, extname, join, normalize, resolve } from "node:path";
+import { writeFileSync } from "node:fs";
+import { dirname, join } from "node:path";
 import { fileURLToPath } from "node:url";
+import { launchChromium, servePage } from "./page_server.mjs";
 
 const [dir, file, out, size] = process.argv.slice(2);
 const match = /^(\d+)x(\d+)$/.exec(size || "");
@@ -19,8 +18,6 @@ if (!match) {
 }
 const [width, height] = [Number(match[1]), Number(match[2])];
 const here = dirname(fileURLToPath(import.meta.url));
-const require = createRequire(resolve(process.env.BROWSER_PREFIX, "node_modules", "x.js"));
-const puppeteer = require("puppeteer-core");
 
 const page = `<!doctype html><html><head><meta charset="utf-8"><link rel="icon" href="data:,">
 <link rel="stylesheet" href="/_x_ite/x_ite.css"><script src="/_x_ite/x_ite.min.js"></script>
@@ -40,33 +37,8 @@ const page = `<!doctype html><html><head><meta charset="utf-8"><link rel="icon" 
 </script></body></html>`;
 
 const roots = { "/scene/": dir, "/_x_ite/": join(here, "..", "assets", "x_ite") };
-const types = { ".js": "text/javascript", ".css": "text/css", ".png": "image/png",
-  ".wrl": "model/vrml", ".svg": "image/svg+xml", ".woff2": "font/woff2",
-  ".wasm": "application/wasm" };
-const server = createServer((request, response) => {
-  const path = decodeURIComponent(new URL(request.url, "http://x").pathname);
-  if (path === "/") {
-    response.writeHead(200, { "content-type": "text/html" });
-    return response.end(page);
-  }
-  for (const [prefix, root] of Object.entries(roots)) {
-    if (!path.startsWith(prefix)) continue;
-    const f = normalize(join(root, path.slice(prefix.length)));
-    if (f.startsWith(resolve(root)) && existsSync(f) && statSync(f).isFile()) {
-      response.writeHead(200, { "content-type": types[extname(f)] || "application/octet-stream" });
-      return createReadStream(f).pipe(response);
-    }
-  }
-  response.writeHead(404);
-  response.end();
-});
-await new Promise(r => server.listen(0, "127.0.0.1", r));
-const browser = await puppeteer.launch({
-  executablePath: process.env.CHROMIUM || "/usr/bin/chromium",
-  headless: true,
-  // No GPU here: WebGL runs on SwiftShader, which Chromium only allows when asked.
-  args: ["--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader"],
-});
+const { base, server } = await servePage(page, roots);
+const browser = await launchChromium();
 let status = 0;
 try {
   const tab = await browser.newPage();
@@ -74,7 +46,7 @@ try {
   tab.on("pageerror", e => errors.push(e.message));
   tab.on("response", r => r.status() >= 400 && errors.push(`HTTP ${r.status()}: ${r.url()}`));
   await tab.setViewport({ width, height, deviceScaleFactor: 1 });
-  await tab.goto(`http://127.0.0.1:${server.address().port}/`, { waitUntil: "load" });
+  await tab.goto(`${base}/`, { waitUntil: "load" });
   await tab.waitForFunction(() => window.state, { timeout: 120000 });
   const state = await tab.evaluate(() => window.state);
   if (state !== "loaded" || errors.length) {
