@@ -1,5 +1,6 @@
-//! Encoding time and size of one RGB PNG (with a box-filtered chain) per codec and UASTC level.
-//! Usage: cargo run --release -p lumatlas-basis --example speed -- IMAGE.png
+//! Encoding time and size of one RGB image (with a box-filtered chain) per codec.
+//! Usage: [T=THREADS] cargo run --release -p lumatlas-basis --example speed -- IMAGE.ppm
+//! (a binary PPM; T: the encoder's threads, the caller's included, default 2)
 fn main() {
     let path = std::env::args().nth(1).expect("an image");
     let img = image_rs(&path);
@@ -38,8 +39,13 @@ fn main() {
         .collect();
     for codec in [lumatlas_basis::Codec::Uastc, lumatlas_basis::Codec::Etc1s] {
         let t = std::time::Instant::now();
-        let file =
-            lumatlas_basis::encode(&levels, codec, lumatlas_basis::Transfer::Srgb, 2).unwrap();
+        let file = lumatlas_basis::encode(
+            &levels,
+            codec,
+            lumatlas_basis::Transfer::Srgb,
+            std::env::var("T").map_or(2, |t| t.parse().unwrap()),
+        )
+        .unwrap();
         println!(
             "{codec:?}: {:.2} s, {} bytes",
             t.elapsed().as_secs_f64(),
