@@ -29,8 +29,10 @@ trap 'rm -rf "$work"' EXIT
 ktx="${KTX:-$(command -v ktx || true)}"
 "$lumatlas" bake -q "$input" -o "$work/png" --no-html "$@"
 # Per codec, the bound on the rendered picture against the PNG bake's (mean, p99 levels):
-# measured on the room (uastc mean 0.55-0.61, p99 2; etc1s 0.99-2.75, p99 6-7), with a margin.
-for codec in uastc:0.8:3 etc1s:3.2:9; do
+# measured on the room (uastc mean 0.33-0.62, p99 2-4; etc1s 1.02-2.73, p99 6-8; the far
+# overview camera reads coarse levels, where three's box mipmaps of the PNG mix charts and the
+# file's chain does not), with a margin.
+for codec in uastc:0.8:6 etc1s:3.2:10; do
   IFS=: read -r name mean p99 <<<"$codec"
   out="$work/$name"
   "$lumatlas" bake -q "$input" -o "$out" --no-html --texture-format "ktx2-$name" "$@"
