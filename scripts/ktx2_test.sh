@@ -6,7 +6,7 @@
 # (headless Chromium, KTX2Loader with the Basis transcoder of three's npm package) and judges
 # them with scripts/check_ktx2_render.py: three must show the KTX2 files themselves, within a
 # bound of the PNG bake's picture.
-# Usage: scripts/ktx2_test.sh LUMATLAS INPUT [BAKE OPTIONS...]
+# Usage: [KTX2_TEST_PNG=DIR] scripts/ktx2_test.sh LUMATLAS INPUT [BAKE OPTIONS...]
 # Installs Chromium (apt-get, as root), puppeteer-core and three as threejs_test.sh does.
 set -euo pipefail
 THREE_VERSION="${THREE_VERSION:-0.187.0}"
@@ -27,7 +27,9 @@ work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 
 ktx="${KTX:-$(command -v ktx || true)}"
-"$lumatlas" bake -q "$input" -o "$work/png" --no-html "$@"
+# KTX2_TEST_PNG: an existing PNG bake of INPUT with the same options (the suite's own).
+png="${KTX2_TEST_PNG:-$work/png}"
+[ -n "${KTX2_TEST_PNG:-}" ] || "$lumatlas" bake -q "$input" -o "$png" --no-html "$@"
 # Per codec, the bound on the rendered picture against the PNG bake's (mean, p99 levels):
 # measured on the room (uastc mean 0.33-0.62, p99 2-4; etc1s 1.02-2.73, p99 6-8; the far
 # overview camera reads coarse levels, where three's box mipmaps of the PNG mix charts and the
@@ -47,7 +49,7 @@ for codec in uastc:0.8:6 etc1s:3.2:10; do
     echo "ktx validate: no Khronos ktx tool here (KTX=...); tests/ktx2_output.rs checks its rules"
   fi
   THREE_PREFIX="$ROOT/.tools/three" timeout 600 node "$ROOT/scripts/threejs_ktx2.mjs" \
-    "$work/png" "$out" "$work/renders_$name"
+    "$png" "$out" "$work/renders_$name"
   echo "ktx2-$name in three.js:"
   "$python" "$ROOT/scripts/check_ktx2_render.py" "$work/renders_$name" --max-mean "$mean" --max-p99 "$p99"
 done

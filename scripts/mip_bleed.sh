@@ -11,7 +11,7 @@
 # reference differ by more than 6 levels; the bake bleeds when more than 20 pixels do at lookups
 # up to mip level L (--max-level, default 4; "all" for every level), at either size.
 # Usage: scripts/mip_bleed.sh OUTDIR [--browser view3dscene|x_ite] [--expect-bleeding]
-#                              [--max-level L|all] [--keep DIR]
+#                              [--max-level L|all] [--size WxH] [--keep DIR]
 #   OUTDIR            a bake's folder with scene.wrl and its atlases
 #   --browser B       the VRML browser that renders: view3dscene (default; scripts/render_vrml.sh)
 #                     or X_ITE in headless Chromium (scripts/x_ite_render.mjs, the copy the
@@ -19,6 +19,7 @@
 #   --expect-bleeding exit 0 only when bleeding is found (the test that the detector can fail)
 #   --max-level L     count bleeding at lookups of mip level <= L only (default 4: a pixel that
 #                     spans fewer than 16 texels); "all": at any level
+#   --size WxH        render at this size only (default both); a self-test needs one size
 #   --keep DIR        keep the renders, the references and the diagnostic pictures in DIR
 #                     (diagnostic_WxH.png: the render, counted bleeding pixels red, others orange)
 # Exit 0 when no bleeding is found (or, with --expect-bleeding, when it is), 1 otherwise, 2 on
@@ -26,16 +27,21 @@
 # Thresholds and what they measure on the room's bakes: scripts/mip_bleed.py.
 set -euo pipefail
 usage() {
-  echo "usage: $0 OUTDIR [--browser view3dscene|x_ite] [--expect-bleeding] [--max-level L|all] [--keep DIR]" >&2
+  echo "usage: $0 OUTDIR [--browser view3dscene|x_ite] [--expect-bleeding] [--max-level L|all] [--size WxH] [--keep DIR]" >&2
   exit 2
 }
 [ $# -ge 1 ] || usage
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 outdir="$1"
 shift
-expect=() level=(--max-level 4) keep="" browser=view3dscene
+expect=() level=(--max-level 4) keep="" browser=view3dscene sizes="1280x960 320x240"
 while [ $# -gt 0 ]; do
   case "$1" in
+    --size)
+      [ $# -ge 2 ] && [[ "$2" =~ ^[0-9]+x[0-9]+$ ]] || usage
+      sizes="$2"
+      shift
+      ;;
     --browser)
       [ $# -ge 2 ] && { [ "$2" = view3dscene ] || [ "$2" = x_ite ]; } || usage
       browser="$2"
@@ -86,7 +92,7 @@ start=$SECONDS
 echo "mip_bleed: reference scene written in $((SECONDS - start)) s"
 status=0
 [ -n "$keep" ] || echo "mip_bleed: (the pictures are removed at the end; --keep DIR keeps them)"
-for size in 1280x960 320x240; do
+for size in $sizes; do
   start=$SECONDS
   render "$outdir" "$work/render_$size.png" scene.wrl "$size"
   render "$work/reference" "$work/reference_$size.png" scene.wrl "$size"

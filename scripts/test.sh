@@ -45,10 +45,10 @@ echo "== mipmap bleeding in view3dscene at 1280x960 and 320x240: none up to the 
 scripts/mip_bleed.sh "$out" --max-level 3
 unsafe="$(mktemp -d)"
 cargo run --release --quiet -- bake samples/room.glb -o "$unsafe" --mip-levels 0 --no-html
-scripts/mip_bleed.sh "$unsafe" --max-level 3 --expect-bleeding
+scripts/mip_bleed.sh "$unsafe" --max-level 3 --expect-bleeding --size 1280x960
 echo "== mipmap bleeding in X_ITE (headless Chromium) at 1280x960 and 320x240: the same"
 scripts/mip_bleed.sh "$out" --browser x_ite --max-level 3
-scripts/mip_bleed.sh "$unsafe" --browser x_ite --max-level 3 --expect-bleeding
+scripts/mip_bleed.sh "$unsafe" --browser x_ite --max-level 3 --expect-bleeding --size 1280x960
 echo "== the room's report.html in Chromium through lumatlas view: both scenes in X_ITE against view3dscene"
 # The top of the report as Chromium shows it; LUMATLAS_BLESS=1 makes it the README's picture.
 screenshot="target/report-screenshot.png"
@@ -59,7 +59,7 @@ fi
 echo "== the lightmap mode in three.js (Chromium): it matches the unlit bake, without banding"
 scripts/threejs_test.sh target/release/lumatlas samples/room.glb
 echo "== KTX2 atlases (UASTC, ETC1S): glTF validator, ktx validate where installed, three.js KTX2Loader against the PNG bake"
-scripts/ktx2_test.sh target/release/lumatlas samples/room.glb
+KTX2_TEST_PNG="$out" scripts/ktx2_test.sh target/release/lumatlas samples/room.glb
 echo "== cross-checks with trimesh, pyrender and view3dscene"
 python="$(scripts/python_env.sh)"
 "$python" scripts/crosscheck.py samples/room.glb "$out"
