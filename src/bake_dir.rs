@@ -112,10 +112,7 @@ pub fn bake_to_dir(
             .collect(),
         None => Vec::new(),
     };
-    let mut gpu_memory = crate::gpu_texture::GpuMemory {
-        format: settings.output.texture_format,
-        ..Default::default()
-    };
+    let mut gpu_memory = crate::gpu_texture::GpuMemory::new(settings.output.texture_format);
     for &(size, bytes) in shipped.iter().take(baked.layout.atlases.len()) {
         gpu_memory.add(size, bytes);
     }

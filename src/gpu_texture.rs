@@ -17,6 +17,10 @@ pub struct Ktx2Atlas {
     pub transcoded: Vec<image::RgbImage>,
 }
 
+/// What the KTX2 atlases are transcoded to, for the meter and the GPU memory as shipped: BC7,
+/// which three.js's KTX2Loader picks for both codecs on desktop GPUs (measured in Chromium).
+pub const TRANSCODE_TARGET: &str = "bc7";
+
 /// The levels of the meter's transcoded images: level 0 and the mip levels it measures.
 pub const TRANSCODED_LEVELS: usize = 1 + crate::metrics::MIP_LEVELS_MEASURED;
 
@@ -109,10 +113,23 @@ pub struct GpuMemory {
 }
 
 impl GpuMemory {
+    /// No atlases yet, of `format`.
+    pub fn new(format: crate::settings::TextureFormat) -> GpuMemory {
+        GpuMemory {
+            format,
+            rgba8_bytes: 0,
+            shipped_bytes: 0,
+            shipped_as: match format.codec() {
+                Some(_) => TRANSCODE_TARGET,
+                None => "rgba8",
+            },
+            file_bytes: 0,
+        }
+    }
+
     /// Adds an atlas of `width × height` whose file takes `file_bytes`.
     pub fn add(&mut self, (width, height): (u32, u32), file_bytes: u64) {
         let ktx2 = self.format.codec().is_some();
-        self.shipped_as = if ktx2 { "bc7" } else { "rgba8" };
         for k in 0..lumatlas_basis::full_chain_levels(width, height) {
             let (w, h) = ((width >> k).max(1) as u64, (height >> k).max(1) as u64);
             self.rgba8_bytes += 4 * w * h;
@@ -173,10 +190,7 @@ mod tests {
 
     #[test]
     fn bc7_is_a_quarter_of_rgba8_but_for_the_smallest_levels() {
-        let mut memory = GpuMemory {
-            format: crate::settings::TextureFormat::Ktx2Uastc,
-            ..Default::default()
-        };
+        let mut memory = GpuMemory::new(crate::settings::TextureFormat::Ktx2Uastc);
         memory.add((2048, 2048), 1000);
         // 2048² to 1²: 12 levels; RGBA8 4/3 of 16 MiB, BC7 one byte a texel but for levels
         // 2², 1² (a block each).

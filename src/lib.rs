@@ -457,11 +457,7 @@ fn pack_and_bake(
         match built.as_mut() {
             Some((meter, _)) => {
                 for (j, d, t) in waiting.drain(..).chain([shown]) {
-                    let t = t.as_ref().map(|levels| metrics::Transcoded {
-                        target: "bc7",
-                        levels,
-                    });
-                    meter.atlas(j, &d, t.as_ref());
+                    meter.atlas(j, &d, t.as_deref());
                 }
             }
             None => waiting.push(shown),
@@ -551,11 +547,7 @@ fn pack_and_bake(
     // What finished before the meter was ready is measured now.
     let looking = Instant::now();
     for (i, display, transcoded) in waiting.drain(..) {
-        let t = (transcoded.as_ref()).map(|levels| metrics::Transcoded {
-            target: "bc7",
-            levels,
-        });
-        meter.atlas(i, &display, t.as_ref());
+        meter.atlas(i, &display, transcoded.as_deref());
     }
     lookups += looking.elapsed();
     // The stages that ran beside the fits keep their own times, so the times still add up to

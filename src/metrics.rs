@@ -600,6 +600,23 @@ fn mip_references(
     (reference, border)
 }
 
+/// Adds the errors of the mip probes of `charts` at levels 1.. (`mips`, of the image whose
+/// level 0 is `level0`) to `sums`, level by level.
+fn add_mip_errors(
+    charts: &[ChartProbes],
+    level0: &image::RgbImage,
+    mips: &[image::RgbImage],
+    sums: &mut [MipSums; MIP_LEVELS_MEASURED],
+) {
+    for probe in charts.iter().flat_map(|c| &c.mip) {
+        let at0 = lookup(level0, probe.uv) - probe.reference0;
+        for (k, (mip, sums)) in mips.iter().zip(sums.iter_mut()).enumerate() {
+            let diff = lookup(mip, probe.uv) - probe.reference[k];
+            sums.add(diff, at0, probe.border & (1 << k) != 0);
+        }
+    }
+}
+
 /// The mip levels 1..=`levels` of an 8-bit image as viewers build them: each the 2 × 2 means
 /// of the one before, rounded (a side of 1 stays 1).
 fn mip_chain(display: &image::RgbImage, levels: usize) -> Vec<image::RgbImage> {
@@ -745,13 +762,6 @@ struct TranscodedSums {
     mip: [MipSums; MIP_LEVELS_MEASURED],
 }
 
-/// An atlas as a viewer of a GPU-compressed file shows it: its levels (0, 1, …) transcoded
-/// to `target` and decoded back to 8-bit texels.
-pub struct Transcoded<'a> {
-    pub target: &'static str,
-    pub levels: &'a [image::RgbImage],
-}
-
 /// A chart whose simplified surface came nearer to another part of the input, whose
 /// reference there differs from its own by more than this (display levels, largest channel),
 /// is kept unsimplified: the output would show its texture on that part. Below it the parts
@@ -822,12 +832,13 @@ impl ErrorMeter {
     }
 
     /// Measures the probes that fall in atlas `atlas`, from its 8-bit display image, and, for
-    /// a GPU-compressed atlas, from the texels a viewer transcodes it to.
+    /// a GPU-compressed atlas, from the texels a viewer transcodes it to: its levels 0, 1, …
+    /// ([`crate::gpu_texture::Ktx2Atlas::transcoded`]).
     pub fn atlas(
         &mut self,
         atlas: u32,
         display: &image::RgbImage,
-        transcoded: Option<&Transcoded>,
+        transcoded: Option<&[image::RgbImage]>,
     ) {
         let (now, later): (Vec<ChartProbes>, _) = std::mem::take(&mut self.pending)
             .into_iter()
@@ -869,34 +880,16 @@ impl ErrorMeter {
         // The mip levels, as a viewer's box-filtered mipmaps show them.
         if now.iter().any(|c| !c.mip.is_empty()) {
             let mips = mip_chain(display, MIP_LEVELS_MEASURED);
-            for c in &now {
-                for probe in &c.mip {
-                    let level0 = lookup(display, probe.uv) - probe.reference0;
-                    for (k, (mip, sums)) in mips.iter().zip(&mut self.mip).enumerate() {
-                        let diff = lookup(mip, probe.uv) - probe.reference[k];
-                        sums.add(diff, level0, probe.border & (1 << k) != 0);
-                    }
-                }
-            }
+            add_mip_errors(&now, display, &mips, &mut self.mip);
         }
-        if let Some(transcoded) = transcoded {
+        if let Some(levels) = transcoded {
             let sums = self.transcoded.get_or_insert_with(Default::default);
-            let level0 = &transcoded.levels[0];
-            for c in &now {
-                for probe in &c.probes {
-                    let diff = lookup(level0, probe.uv) - probe.reference;
-                    sums.squares += diff.length_squared() as f64;
-                    sums.worst_channel.push(diff.abs().max_element());
-                }
-                for probe in &c.mip {
-                    let at0 = lookup(level0, probe.uv) - probe.reference0;
-                    let levels = transcoded.levels[1..].iter();
-                    for (k, (mip, sums)) in levels.zip(&mut sums.mip).enumerate() {
-                        let diff = lookup(mip, probe.uv) - probe.reference[k];
-                        sums.add(diff, at0, probe.border & (1 << k) != 0);
-                    }
-                }
+            for probe in now.iter().flat_map(|c| &c.probes) {
+                let diff = lookup(&levels[0], probe.uv) - probe.reference;
+                sums.squares += diff.length_squared() as f64;
+                sums.worst_channel.push(diff.abs().max_element());
             }
+            add_mip_errors(&now, &levels[0], &levels[1..], &mut sums.mip);
         }
         if self.heat.len() <= atlas as usize {
             self.heat.resize(atlas as usize + 1, HeatMap::new(1, 1));
@@ -977,7 +970,7 @@ impl ErrorMeter {
         let transcoded = self.transcoded.map(|mut t| {
             let n = t.worst_channel.len();
             TranscodedError {
-                target: "bc7",
+                target: crate::gpu_texture::TRANSCODE_TARGET,
                 psnr_db: psnr_of(t.squares / (3 * n.max(1)) as f64),
                 p99: percentile_of(&mut t.worst_channel, 0.99),
                 p999: percentile_of(&mut t.worst_channel, 0.999),

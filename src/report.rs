@@ -168,7 +168,7 @@ pub fn build(
         triangles_in: scene.triangles.len(),
         vertices_in: scene.vertices.len(),
         triangles_out: 0,
-        gpu_memory: Default::default(),
+        gpu_memory: crate::gpu_texture::GpuMemory::new(Default::default()),
         lightmap: None,
         error: baked.error.clone(),
         charts: baked.charts.len(),
